@@ -109,6 +109,10 @@ void check_nonneg_or_nan(double v, const std::string& field) {
 /// Dimension-free consistency: P square, every G with P's row count and the same columns.
 void self_check(const GainsFile& g) {
   if (g.G.empty()) fail("G", "no gain matrices");
+  // validate() takes p from G[0]: a gain given as [[]] (one row, no entries) has none, and
+  // validate would refuse p = 0 without naming the field.
+  if (g.G[0].cols() == 0) fail("G[0]", "has no columns (a gain has one column per output)");
+  if (g.P.rows() == 0) fail("P", "has no rows");
   const int rules = g.common_gain ? 1 : static_cast<int>(g.G.size());
   g.validate(static_cast<int>(g.P.rows()), static_cast<int>(g.G[0].cols()), rules);
 }

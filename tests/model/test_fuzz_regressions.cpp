@@ -261,3 +261,18 @@ TEST_CASE("control_characters_in_keys_and_names", "[regression][badinput][modelf
   g[std::string("k\x1b", 2)] = 1;
   CHECK_THROWS_WITH(gains_from_json(g), StartsWith("k\\u001B: unknown key"));
 }
+
+// Found by fuzz_gains_file: "G": [[[]]] (a gain with one row and no entries) made self_check
+// call validate(n, p = 0, rules), which threw a plain std::invalid_argument "n, p, rules must
+// be positive" instead of a GainsFileError naming G[0].
+TEST_CASE("gain_without_columns_names_the_field", "[regression][badinput][gains]") {
+  json j = good_gains();
+  j["G"] = json::parse("[[[]], [[]]]");
+  CHECK_THROWS_WITH(gains_from_json(j), StartsWith("G[0]: has no columns"));
+  CHECK_THROWS_AS(gains_from_json(j), GainsFileError);
+  j["G"] = json::parse("[[[1], [0.5]], [[], []]]");
+  CHECK_THROWS_WITH(gains_from_json(j), StartsWith("G[1]: is 2x0, expected 2x1"));
+  j = good_gains();
+  j["P"] = json::parse("[[]]");
+  CHECK_THROWS_WITH(gains_from_json(j), StartsWith("P: is 1x0, expected 1x1"));
+}
