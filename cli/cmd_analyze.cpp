@@ -6,11 +6,13 @@
 #include "tsobs/model/detectability.hpp"
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
+#include "tsobs/verify/certify.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <iostream>
 #include <memory>
+#include <optional>
 
 namespace tsobs::cli {
 namespace {
@@ -38,13 +40,30 @@ int run_analyze(const AnalyzeOptions& o) {
                            quotient_model_json(quotient_model(model, rep)).dump(2) + "\n");
   }
 
+  // A certificate proposed by the analysis counts only after the independent re-check of
+  // verify/ (DESIGN.md §6.3); then no common-P observer exists for this sensor set and alpha.
+  // The exit code stays 0: the analysis ran (design and verify carry the verdict in theirs).
+  std::optional<verify::CertificateCheck> chk;
+  if (rep.certificate) chk = verify::check_infeasibility_certificate(model.A, model.C, *rep.certificate);
+  const char* verdict = chk && chk->valid ? "infeasible" : (rep.detectable ? "detectable" : "undecided");
   if (o.json) {
     nlohmann::json j = analyze_json(model, rep);
+    j["verdict"] = verdict;
+    if (chk)
+      j["certificate_check"] = {{"valid", chk->valid}, {"min_eig_Z", chk->min_eig_Z}, {"max_CZ", chk->max_CZ},
+                                {"min_eig_sum", chk->min_eig_sum}, {"tolerance", chk->tolerance},
+                                {"message", chk->message}};
     std::cout << j.dump(2) << "\n";
     return kExitOk;
   }
   print_model(std::cout, model);
   print_detectability(std::cout, model, rep);
+  if (chk && chk->valid)
+    std::cout << "Verdict: INFEASIBLE - no observer with a common Lyapunov matrix exists for this sensor set "
+              << "(alpha = " << fmt(rep.alpha) << "); certificate re-checked: " << chk->message << "\n";
+  else if (chk)
+    std::cout << "Verdict: undecided - the proposed certificate did not re-check (" << chk->message
+              << "); `tsobs design` decides\n";
   if (!o.write_quotient.empty()) std::cout << "Quotient model written to " << o.write_quotient << "\n";
   return kExitOk;
 }

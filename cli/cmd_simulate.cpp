@@ -2,6 +2,7 @@
 // CSV, plots (the paper's Figs 5–9 and ‖e(t)‖ against the certified envelope), Eq 37 errors,
 // the empirical decay rate, the time spent inside the design domain, Monte Carlo.
 #include "commands.hpp"
+#include "design_options.hpp"
 #include "print.hpp"
 
 #include "tsobs/model/gains_file.hpp"
@@ -139,7 +140,7 @@ Runner add_simulate(CLI::App& app) {
   app.add_option("--plot", o->plot, "Write the plots as PNG");
   app.add_option("--monte-carlo", o->monte_carlo, "Number of Monte Carlo runs over initial errors");
   app.add_option("--mc-scale", o->mc_scale, "Monte Carlo: e(0) uniform in +-scale per state");
-  app.add_option("--seed", o->seed, "Monte Carlo seed")->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", o->seed, "Monte Carlo seed")->check(integer_at_least("the seed", 0));
   app.add_flag("--json", o->json, "Print one JSON object");
   return [o] { return run_simulate(*o); };
 }

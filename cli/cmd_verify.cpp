@@ -1,6 +1,7 @@
 // tsobs verify MODEL GAINS [--json]: the solver-independent certificate of DESIGN.md §6.
 // Exit 0 verified, 1 not verified, 2 bad input (another model's gains, corrupt file, ...).
 #include "commands.hpp"
+#include "design_options.hpp"
 #include "print.hpp"
 
 #include "tsobs/model/gains_file.hpp"
@@ -74,8 +75,8 @@ Runner add_verify(CLI::App& app) {
   app.add_option("GAINS", o->gains_path, "Gains file (JSON)")->required()->check(CLI::ExistingFile);
   app.add_flag("--json", o->json, "Print one JSON object");
   app.add_option("--combinations", o->combinations, "Random convex combinations of the rules to check")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--seed", o->seed, "Seed of the random combinations")->check(CLI::NonNegativeNumber);
+      ->check(integer_at_least("the number of combinations", 0));
+  app.add_option("--seed", o->seed, "Seed of the random combinations")->check(integer_at_least("the seed", 0));
   return [o] { return run_verify(*o); };
 }
 

@@ -1,6 +1,7 @@
 #include "design_options.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace tsobs::cli {
@@ -20,7 +21,49 @@ std::optional<double> parse_bound(const std::string& s, const char* flag) {
   return v;
 }
 
+std::string shown(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 }  // namespace
+
+CLI::Validator finite_number(const std::string& what, double lo, bool lo_strict, std::optional<double> hi_strict) {
+  std::string range = std::string(lo_strict ? "> " : ">= ") + shown(lo);
+  if (hi_strict) range = "in " + std::string(lo_strict ? "(" : "[") + shown(lo) + ", " + shown(*hi_strict) + ")";
+  const std::string expect = "expected " + what + ", a finite number " + range;
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        std::size_t used = 0;
+        double v = 0.0;
+        try {
+          v = std::stod(s, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        const bool ok = used == s.size() && !s.empty() && std::isfinite(v) && (lo_strict ? v > lo : v >= lo) &&
+                        (!hi_strict || v < *hi_strict);
+        return ok ? std::string() : expect + ", got '" + s + "'";
+      },
+      "NUMBER " + range, "finite_number");
+}
+
+CLI::Validator integer_at_least(const std::string& what, long long lo) {
+  const std::string expect = "expected " + what + ", an integer >= " + std::to_string(lo);
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        std::size_t used = 0;
+        long long v = 0;
+        try {
+          v = std::stoll(s, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        return used == s.size() && !s.empty() && v >= lo ? std::string() : expect + ", got '" + s + "'";
+      },
+      "INT >= " + std::to_string(lo), "integer_at_least");
+}
 
 void add_design_options(CLI::App& app, DesignOptions& o) {
   app.add_option("MODEL", o.model_path, "Model file (JSON)")->required()->check(CLI::ExistingFile);
@@ -28,13 +71,17 @@ void add_design_options(CLI::App& app, DesignOptions& o) {
   app.add_option("--objective,-o", o.objective,
                  "feasible | max-beta | max-alpha (default: max-beta for lipschitz/structured without "
                  "--beta, else feasible)");
-  app.add_option("--alpha", o.alpha, "Decay rate alpha >= 0 (ignored by max-alpha, which optimises it)");
-  app.add_option("--beta", o.beta, "Mismatch bound beta >= 0 (lipschitz/structured, when not optimised)");
+  app.add_option("--alpha", o.alpha, "Decay rate alpha >= 0 (ignored by max-alpha, which optimises it)")
+      ->check(finite_number("the decay rate alpha", 0.0, false));
+  app.add_option("--beta", o.beta, "Mismatch bound beta >= 0 (lipschitz/structured, when not optimised)")
+      ->check(finite_number("the mismatch bound beta", 0.0, false));
   app.add_option("--bound-p", o.bound_p, "P <= K*I (K > 0) or 'none'");
   app.add_option("--bound-w", o.bound_w, "||W_i|| <= K (K > 0) or 'none'");
-  app.add_option("--epsilon", o.epsilon, "Explicit margin: blocks <= -epsilon*I");
+  app.add_option("--epsilon", o.epsilon, "Explicit margin: blocks <= -epsilon*I")
+      ->check(finite_number("the margin epsilon", 0.0, true));
   app.add_option("--normalisation", o.normalisation, "p-ge-i (P >= I) | trace (trace P = n)");
-  app.add_option("--alpha-max", o.alpha_max, "Upper bound of alpha for max-alpha");
+  app.add_option("--alpha-max", o.alpha_max, "Upper bound of alpha for max-alpha")
+      ->check(finite_number("the upper bound of alpha", 0.0, true));
 }
 
 synth::DesignSettings to_settings(const DesignOptions& o) {

@@ -23,6 +23,15 @@ struct DesignOptions {
 };
 
 void add_design_options(CLI::App& app, DesignOptions& o);
+
+/// CLI11 validators with readable messages (CLI11 prefixes the flag: "--time-limit: expected the
+/// time limit [s], a finite number > 0, got '-1'"). CLI::PositiveNumber and friends print their
+/// range as 0 .. DBL_MAX written out in 309 digits.
+/// A finite number v with v > lo (strict) or v >= lo, and v < hi when hi is given (strict).
+CLI::Validator finite_number(const std::string& what, double lo, bool lo_strict,
+                             std::optional<double> hi_strict = std::nullopt);
+/// An integer >= lo (for counts and seeds).
+CLI::Validator integer_at_least(const std::string& what, long long lo);
 /// Settings from the flags; throws std::invalid_argument naming the flag.
 synth::DesignSettings to_settings(const DesignOptions& o);
 

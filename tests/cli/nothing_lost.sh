@@ -4,7 +4,8 @@
 #  a) an existing gains file is byte-identical, with the same mtime and inode, after a design
 #     that fails (infeasible, not verified, stopped by SIGINT or SIGTERM mid-solve), and no
 #     temporary or probe file is left beside it;
-#  b) a run stopped by --time-limit leaves no partial file and no temporary file;
+#  b) a run stopped by --time-limit is not a design: exit 1, no gains file, no partial or
+#     temporary file (even when the point where it stopped would certify);
 #  c) failing export-sdpa and analyze --write-quotient runs leave no file;
 #  d) files beside the output are not touched either (a user's gains.json.probe).
 # A successful design over the same file is the control: it must replace the file (new inode),
@@ -67,48 +68,44 @@ for sig in INT TERM; do
   expect_untouched "design interrupted by SIG$sig"
 done
 
-# Stopped by the time limit. Where the solver stopped is still certified (DESIGN.md §6: the
-# certificate decides, not the backend): a point that does not verify (exit 1) leaves the
-# existing file as it was; one that verifies (exit 0) replaces it by a complete gains file.
-# Which of the two happens depends on how many iterations fit in 10 ms.
-# time_limited OUTPUT [ARGS]: runs the time-limited design, sets rc.
+# Stopped by the time limit: not a finished design (cli/cmd_design.cpp), whatever the point where
+# the backend stopped would certify: exit 1, the existing file as it was, no temporary file.
+# --time-limit covers the whole run (beta search + solve); 10 ms is far below the 60 ms this
+# design takes to finish on the barrier backend (README), so the run is always stopped.
 time_limited() {
   local out=$1; shift
   "$TSOBS" design "$EX/fjrm-encoder.json" --condition lipschitz --time-limit 0.01 --beta-evaluations 100 \
     --output "$out" "$@" >"$TMP/tl.log" 2>&1 </dev/null
   rc=$?
 }
-verifies() { "$TSOBS" verify "$1" "$2" --json >/dev/null 2>&1; }
 fresh_existing
 time_limited "$EXISTING"
-if [ "$rc" -eq 0 ]; then
-  echo "note: the 10 ms design stopped at a point that verifies: it replaced the file"
-  check "time-limited design that verified: the file verifies" verifies "$EX/fjrm-encoder.json" "$EXISTING"
-else
-  check "time-limited design: exit 1 (not verified), got $rc" [ "$rc" -eq 1 ]
-  expect_untouched "design stopped by --time-limit 0.01 (not verified) over an existing file"
-fi
+check "time-limited design: exit 1 (stopped, not a design), got $rc" [ "$rc" -eq 1 ]
+check "time-limited design: the report says the run was stopped" grep -q "the run was stopped\|time limit was used up" "$TMP/tl.log"
+expect_untouched "design stopped by --time-limit 0.01 over an existing file"
 left=$(cd "$OUT" && ls -A | grep -v -x gains.json)
 check "time-limited design: no temporary file ($left)" [ -z "$left" ]
+# The same with a backend that gets to iterate: the FJRM lipschitz design on NLopt takes ~40 s.
+fresh_existing
+"$TSOBS" design "$EX/fjrm-encoder.json" --condition lipschitz --backend nlopt --time-limit 1 --beta-evaluations 100 \
+  --output "$EXISTING" >"$TMP/tl.log" 2>&1 </dev/null
+rc=$?
+check "time-limited nlopt design: exit 1, got $rc" [ "$rc" -eq 1 ]
+expect_untouched "nlopt design stopped by --time-limit 1 over an existing file"
 
 # Bad input after the model loaded (unknown backend): nothing written.
 fresh_existing
 expect_exit 2 "backend" -- "$TSOBS" design "$EX/two-rule.json" --condition nominal --backend foo --output "$EXISTING"
 expect_untouched "design with an unknown backend"
 
-# --- b) a time-limited run into a new file: no partial file, no temp file ----------------------
+# --- b) a time-limited run into a new file: no gains file, no partial file, no temp file -------
 NEW=$TMP/new
 mkdir -p "$NEW"
 time_limited "$NEW/gains.json" --report "$NEW/report.txt"
-if [ "$rc" -eq 0 ]; then
-  check "--time-limit 0.01, verified: the gains file is complete and verifies" verifies "$EX/fjrm-encoder.json" "$NEW/gains.json"
-  left=$(find "$NEW" -mindepth 1 ! -name report.txt ! -name gains.json)
-else
-  check "--time-limit 0.01: exit 1 (not verified), got $rc" [ "$rc" -eq 1 ]
-  check "--time-limit 0.01, not verified: no gains file written" [ ! -e "$NEW/gains.json" ]
-  check "--time-limit 0.01: the report says the gains were not written" grep -q "not written" "$NEW/report.txt"
-  left=$(find "$NEW" -mindepth 1 ! -name report.txt)
-fi
+check "--time-limit 0.01: exit 1 (stopped), got $rc" [ "$rc" -eq 1 ]
+check "--time-limit 0.01: no gains file written" [ ! -e "$NEW/gains.json" ]
+check "--time-limit 0.01: the report says the gains were not written" grep -q "not written" "$NEW/report.txt"
+left=$(find "$NEW" -mindepth 1 ! -name report.txt)
 check "--time-limit 0.01: no partial or temporary file left ($left)" [ -z "$left" ]
 
 # --- c) export-sdpa and analyze --write-quotient failures leave no file ------------------------
