@@ -529,7 +529,7 @@ class Barrier {
       for (int a = 0; a < v; ++a) p_(b.vars[a]) += tr_(a);
       std::size_t idx = 0;
       for (int a = 0; a < v; ++a)
-        for (int q = 0; q <= a; ++q) vals[w.hpos[idx++]] += 0.5 * (h_(a, q) + h_(q, a));
+        for (int q = 0; q <= a; ++q) vals[w.hpos[idx++]] += h_(a, q);
     }
     for (int j = 0; j < ip_.nv; ++j) {
       if (std::isfinite(ip_.lower(j))) {
@@ -642,7 +642,7 @@ class Barrier {
       pd_kernel(k, v, w.X, w.X);
       std::size_t idx = 0;
       for (int a = 0; a < v; ++a)
-        for (int q = 0; q <= a; ++q) vals[w.hpos[idx++]] += 0.5 * (h_(a, q) + h_(q, a));
+        for (int q = 0; q <= a; ++q) vals[w.hpos[idx++]] += h_(a, q);
     }
     for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] += wl_(j) * wl_(j) + wu_(j) * wu_(j);
     if (!factorize()) return kInf;
@@ -688,6 +688,46 @@ class Barrier {
     return cert;
   }
 
+  /// Centrality (diagnostics): the extreme eigenvalues of L_kᵀ X_k L_k (Z_k = L_k L_kᵀ, the
+  /// eigenvalues of X_k Z_k) over all blocks, divided by μ; also the worst block.
+  void centrality(double mu, double& lo, double& hi, int& worst) const {
+    lo = kInf;
+    hi = 0.0;
+    worst = -1;
+    for (std::size_t k = 0; k < work_.size(); ++k) {
+      const BlockWork& w = work_[k];
+      const Mat L = w.llt.matrixL();
+      const Mat M = L.transpose() * w.X * L;
+      Eigen::SelfAdjointEigenSolver<Mat> es(0.5 * (M + M.transpose()), Eigen::EigenvaluesOnly);
+      const double l = es.eigenvalues().minCoeff() / mu;
+      if (l < lo) {
+        lo = l;
+        worst = static_cast<int>(k);
+      }
+      hi = std::max(hi, es.eigenvalues().maxCoeff() / mu);
+    }
+  }
+
+  /// Saves the current direction (keep_direction) and puts it back (restore_direction).
+  void keep_direction() {
+    for (BlockWork& w : work_) {
+      w.dXk = w.dX;
+      w.dZk = w.dZ;
+    }
+    dxk_ = dx_;
+    dwlk_ = dwl_;
+    dwuk_ = dwu_;
+  }
+  void restore_direction() {
+    for (BlockWork& w : work_) {
+      w.dX = w.dXk;
+      w.dZ = w.dZk;
+    }
+    dx_ = dxk_;
+    dwl_ = dwlk_;
+    dwu_ = dwuk_;
+  }
+
   /// Keeps the current direction as the affine (predictor) one.
   void store_affine() {
     for (BlockWork& w : work_) {
@@ -699,19 +739,29 @@ class Barrier {
     dwua_ = dwu_;
   }
 
-  /// Largest steps keeping Z ≻ 0 (primal) and X ≻ 0, w > 0 (dual); +inf when unlimited.
-  void max_steps(double& ap, double& ad) {
-    ap = kInf;
-    ad = kInf;
+  /// Largest steps keeping Z ≻ 0 (primal) and X ≻ 0, w > 0 (dual), each capped at `cap` (the
+  /// callers never take more than a fraction kTau of the step to the boundary, capped at 1, so
+  /// they pass 1/kTau: beyond it the exact length does not matter).
+  /// Why a cap: a block whose A + cap·D is positive definite (one Cholesky) cannot limit the step
+  /// below cap (the α with A + αD ≻ 0 form an interval containing 0), so the eigenvalue problem
+  /// of max_step is solved only for the few blocks that limit it — it took a quarter of all
+  /// instructions when solved for every block.
+  void max_steps(double& ap, double& ad, double cap) {
+    ap = cap;
+    ad = cap;
     for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
       BlockWork& w = work_[k];
-      ap = std::min(ap, max_step(w.llt, w.dZ));
-      xllt_.compute(w.X);
-      if (xllt_.info() != Eigen::Success) {
-        ad = 0.0;
-        continue;
+      w.T = w.Z + ap * w.dZ;  // lower triangles are what LLT reads
+      trial_llt_.compute(w.T);
+      if (trial_llt_.info() != Eigen::Success) ap = std::min(ap, max_step(w.llt, w.dZ));
+      if (ad > 0.0) {
+        w.T = w.X + ad * w.dX;
+        trial_llt_.compute(w.T);
+        if (trial_llt_.info() != Eigen::Success) {
+          xllt_.compute(w.X);
+          ad = xllt_.info() != Eigen::Success ? 0.0 : std::min(ad, max_step(xllt_, w.dX));
+        }
       }
-      ad = std::min(ad, max_step(xllt_, w.dX));
     }
     for (int j = 0; j < ip_.nv; ++j) {
       if (std::isfinite(ip_.lower(j))) {
@@ -778,6 +828,8 @@ class Barrier {
     Mat dX;
     Mat dXa;
     Mat dZa;
+    Mat dXk;              ///< keep_direction
+    Mat dZk;
     Mat T;
   };
   /// Largest step along dx_ that keeps every move within kMaxMove·(1 + ‖x‖∞).
@@ -843,7 +895,10 @@ class Barrier {
       tr_(i) = Gi.trace();
       Gi.transposeInPlace();
     }
-    h_.noalias() = Y.transpose() * GT;
+    // h_ is symmetric (tr(F_i L F_j R) = tr(F_j L F_i R) for symmetric L, R): only its lower
+    // triangle is formed (half the GEMM) and read.
+    h_.resize(count, count);
+    h_.triangularView<Eigen::Lower>() = Y.transpose() * GT;
   }
 
 
@@ -1006,6 +1061,7 @@ class Barrier {
   bool regularized_ = false;
   Vec p_;
   Vec wl_, wu_, dwl_, dwu_, dwla_, dwua_, dxa_;
+  Vec dxk_, dwlk_, dwuk_;
   Eigen::LLT<Mat> xllt_;
 };
 
@@ -1267,18 +1323,45 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
     if (!bar.pd_matrix() || !bar.pd_direction(0.0, false))
       return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
     double ap = 0.0, ad = 0.0;
-    bar.max_steps(ap, ad);
+    bar.max_steps(ap, ad, 1.0 / kTau);
+    const double ap_aff = ap, ad_aff = ad;
     const double mu_aff = bar.complementarity_after(std::min(1.0, ap), std::min(1.0, ad)) / m;
     const double sigma = std::clamp(std::pow(std::max(mu_aff, 0.0) / mu, 3.0), 0.0, 1.0);
     bar.store_affine();
     if (!bar.pd_direction(sigma * mu, true))
       return give_up(PathOutcome::Singular, "primal-dual corrector not finite; best gap bound " + fmt(best_bound));
-    bar.max_steps(ap, ad);
+    bar.max_steps(ap, ad, 1.0 / kTau);
+    // Safeguard of the corrector (Mehrotra 1992 §7; Gondzio 1996; SDPT3 does the same): the
+    // second-order term is a guess from the affine direction, and far from the central path it can
+    // point almost straight out of the cone. On the lipschitz family at r = 256 that gave
+    // corrector steps of 1e-8–1e-4 against affine steps of 1e-3–1e-1, for 70 iterations at a
+    // nearly constant gap. When the corrected step is less than half the affine one, the plain
+    // centred direction (same σμ, no second-order term) is taken instead if it goes further.
+    if (std::min(ap, ad) < 0.5 * std::min({1.0, ap_aff, ad_aff})) {
+      const double ap_c = ap, ad_c = ad;
+      bar.keep_direction();
+      if (bar.pd_direction(sigma * mu, false)) {
+        bar.max_steps(ap, ad, 1.0 / kTau);
+        if (!(std::min(ap, ad) > std::min(ap_c, ad_c))) {
+          bar.restore_direction();
+          ap = ap_c;
+          ad = ad_c;
+        }
+      } else {
+        bar.restore_direction();
+        ap = ap_c;
+        ad = ad_c;
+      }
+    }
     ap = std::min({1.0, kTau * ap, bar.max_primal_move()});
     ad = std::min(1.0, kTau * ad);
-    if (run.settings.verbose)
-      std::fprintf(stderr, "barrier %s (primal-dual):   sigma = %.2e  step primal = %.3e  dual = %.3e\n", phase,
-                   sigma, ap, ad);
+    if (run.settings.verbose) {
+      double clo = 0.0, chi = 0.0;
+      int cw = -1;
+      bar.centrality(mu, clo, chi, cw);
+      std::fprintf(stderr, "barrier %s (primal-dual):   sigma = %.2e  step primal = %.3e  dual = %.3e  aff %.3e %.3e  xz/mu in [%.2e, %.2e] worst block %d (size %d) reg %d\n", phase,
+                   sigma, ap, ad, ap_aff, ad_aff, clo, chi, cw, cw >= 0 ? ip.blocks[cw].size : 0, int(bar.regularized()));
+    }
     if (!(ap > kMinStep) || !bar.pd_update(ap, ad))
       return give_up(PathOutcome::Stalled, "primal-dual step vanished; best gap bound " + fmt(best_bound));
     ++run.iterations;

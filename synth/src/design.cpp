@@ -3,10 +3,16 @@
 #include "tsobs/synth/design.hpp"
 
 #include "tsobs/model/model_file.hpp"  // model_fingerprint
+#include "tsobs/synth/reduced.hpp"
+
+#include <Eigen/Eigenvalues>
 
 #include <chrono>
 #include <cmath>
+#include <algorithm>
+#include <iterator>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 namespace tsobs::synth {
@@ -14,16 +20,144 @@ namespace tsobs::synth {
 namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(8);
+  os << v;
+  return os.str();
+}
+
+// Relative back-offs of γ (×(1 + δ)) or β² (×(1 − δ)) from the reduced optimum, tried in order
+// (design.hpp): the first keeps β* within 5e-5 of the optimum; larger ones are the fallback
+// when rounding at a nearly singular reduced block defeats the recovery.
+constexpr double kBackoffs[] = {1e-4, 1e-3, 1e-2, 1e-1};
+
+/// The full formulation's point for P, the recovered W_i and the scalar (γ / β²); the margin
+/// variable t (objective feasible) is set to the smallest value the rule blocks allow.
+Vec full_point(const Formulation& full, const Mat& P, const std::vector<Mat>& W, double scalar) {
+  Vec x = Vec::Zero(full.problem.num_vars());
+  for (int a = 0; a < full.n; ++a)
+    for (int b = 0; b <= a; ++b)
+      if (full.P_index[a][b] >= 0) x(full.P_index[a][b]) = P(a, b);
+  for (std::size_t i = 0; i < W.size() && i < full.W_index.size(); ++i)
+    for (int a = 0; a < full.n; ++a)
+      for (int j = 0; j < full.p; ++j) x(full.W_index[i][a][j]) = W[i](a, j);
+  if (full.gamma_var >= 0) x(full.gamma_var) = scalar;
+  if (full.beta2_var >= 0) x(full.beta2_var) = scalar;
+  if (full.t_var >= 0) {
+    // Rule blocks are M_k − tI ⪯ −εI: t = max_k λ_max(M_k at t = 0) + ε puts the worst on its
+    // margin (the recovered gains make that <= 0).
+    double worst = -kInf;
+    for (int k = 0; k < static_cast<int>(full.problem.blocks.size()); ++k) {
+      if (std::find(full.bound_blocks.begin(), full.bound_blocks.end(), k) != full.bound_blocks.end()) continue;
+      Eigen::SelfAdjointEigenSolver<Mat> es(full.problem.blocks[k].evaluate(x), Eigen::EigenvaluesOnly);
+      worst = std::max(worst, es.eigenvalues().maxCoeff());
+    }
+    x(full.t_var) = worst + full.problem.epsilon;
+  }
+  return x;
+}
+
+/// solve_design for DesignSettings::reduced (design.hpp).
+DesignRun solve_reduced(const TSModel& model, const DesignSettings& settings, Backend& be, const std::string& backend,
+                        const SolverSettings& solver, Clock::time_point t0) {
+  DesignRun run;
+  run.backend = backend;
+  run.reduced = true;
+  run.reduced_formulation = build_reduced_formulation(model, settings);  // refuses bound_w, dmvt, max-alpha
+  DesignSettings full_settings = settings;
+  full_settings.reduced = false;
+  run.formulation = build_formulation(model, full_settings);  // bound_w is none: W_i unbounded
+  run.build_time_s = seconds_since(t0);
+  const Formulation& red = run.reduced_formulation;
+  const Formulation& full = run.formulation;
+
+  SolverSettings s = solver;
+  if (s.x0.size() == 0) s.x0 = default_start(red, settings);
+  const auto t1 = Clock::now();
+  run.result = be.solve(red.problem, s);
+  run.solve_time_s = seconds_since(t1);
+
+  const auto t2 = Clock::now();
+  const Vec xr = run.result.x;
+  std::string why;
+  if (xr.size() == red.problem.num_vars() && xr.allFinite()) {
+    run.reduced_objective = red.problem.c.dot(xr);
+    const Mat P = red.P_value(xr);
+    const bool max_beta = settings.objective == Objective::MaxBeta;
+    double scalar = 0.0;  // γ (lipschitz) or β² (structured) at the reduced solution
+    if (red.gamma_var >= 0) scalar = xr(red.gamma_var);
+    else if (red.beta2_var >= 0) scalar = xr(red.beta2_var);
+    else if (settings.condition == Condition::Lipschitz) scalar = red.gamma_fixed;
+    else if (settings.condition == Condition::Structured) scalar = red.beta2_fixed;
+    std::vector<double> deltas(std::begin(kBackoffs), std::end(kBackoffs));
+    if (!max_beta) deltas = {0.0};  // feasible: the scalar is fixed, the slack is the margin t*
+    for (double delta : deltas) {
+      const double backed = settings.condition == Condition::Lipschitz ? scalar * (1.0 + delta)
+                                                                       : scalar * (1.0 - delta);
+      std::vector<Mat> W;
+      try {
+        W = recover_reduced_gains(model, settings, P, backed, red.alpha_fixed);
+      } catch (const std::exception& e) {  // no gain at this back-off (rounding at the margin)
+        why += (why.empty() ? "" : "; ") + ("recovery at back-off " + num(delta) + ": " + e.what());
+        continue;
+      }
+      const Vec xf = full_point(full, P, W, backed);
+      RecoveredDesign d = recover_design(full, xf);
+      bool finite = true;
+      for (const Mat& G : d.G) finite = finite && G.allFinite();
+      // Keep half the margin (the recovery aims at ε exactly, a smaller margin is rounding), and
+      // a margin 100 (size + 2)·eps·‖M_k‖_F above rounding: near the optimum the gains grow like
+      // 1/δ, and the verifier (Rump's Cholesky shift ~ (size + 2)·eps·‖M‖, times its margin
+      // factor 10) calls a margin of ε at ‖M‖ ~ 1e8 inconclusive.
+      double rounding = 0.0;
+      for (int k = 0; k < static_cast<int>(full.problem.blocks.size()); ++k) {
+        const Block& blk = full.problem.blocks[k];
+        rounding = std::max(rounding, 100.0 * (blk.size + 2) * std::numeric_limits<double>::epsilon() *
+                                          blk.evaluate(xf).norm());
+      }
+      if (!finite || !(d.margin >= 0.5 * full.problem.epsilon) || !(d.margin >= rounding)) {
+        why += (why.empty() ? "" : "; ") +
+               ("recovery at back-off " + num(delta) + ": rule-block margin " + num(d.margin) +
+                " below epsilon/2 or the rounding bound " + num(rounding));
+        continue;
+      }
+      run.design = std::move(d);
+      run.has_design = true;
+      run.backoff = delta;
+      run.result.x = xf;
+      run.objective = full.problem.c.dot(xf);
+      run.result.objective = run.objective;
+      run.result.worst_lambda_max = full.problem.worst_violation(xf) - full.problem.epsilon;
+      run.result.message += "; reduced formulation: optimum " + num(run.reduced_objective) +
+                            (max_beta ? ", gains recovered at the back-off delta = " + num(delta) : std::string()) +
+                            ", achieved objective " + num(run.objective) + (why.empty() ? "" : " (before: " + why + ")");
+      break;
+    }
+  } else {
+    why = "the backend returned no point";
+  }
+  if (!run.has_design) {
+    run.result.x = Vec();  // a reduced point is not a point of run.formulation
+    run.result.message += "; reduced formulation: no design recovered (" + why + ")";
+  }
+  run.recover_time_s = seconds_since(t2);
+  run.total_time_s = seconds_since(t0);
+  return run;
+}
 }  // namespace
 
 DesignRun solve_design(const TSModel& model, const DesignSettings& settings, const std::string& backend,
                        const SolverSettings& solver) {
   const auto t0 = Clock::now();
-  if (settings.reduced)
-    throw std::invalid_argument(
-        "reduced: solve_design solves the full formulation only; for the reduced one use "
-        "build_reduced_formulation and recover_reduced_gains (tsobs/synth/reduced.hpp)");
   solver.validate();
+  if (settings.reduced) {
+    settings.validate();
+    std::unique_ptr<Backend> be = make_backend(backend);  // unknown names throw before any work
+    return solve_reduced(model, settings, *be, backend, solver, t0);
+  }
+
   std::unique_ptr<Backend> be = make_backend(backend);  // unknown names throw before any work
   DesignRun run;
   run.backend = backend;
@@ -75,6 +209,11 @@ GainsFile to_gains_file(const TSModel& model, const DesignSettings& settings, co
       {"backend_raw_status_name", run.result.raw_status_name},
       {"objective_value", run.objective},
   };
+  if (run.reduced) {
+    // The reduced optimum and the back-off at which the gains were recovered (design.hpp).
+    g.options["reduced_objective_value"] = run.reduced_objective;
+    g.options["reduced_backoff"] = run.backoff;
+  }
   g.P = run.design.P;
   g.G = run.design.G;
   g.common_gain = run.formulation.common_gain;

@@ -13,6 +13,8 @@
 namespace tsobs::synth {
 
 struct DesignRun {
+  /// The full formulation (for DesignSettings::reduced: the full one with unbounded gains, the
+  /// problem the recovered design is a point of; the backend solved reduced_formulation).
   Formulation formulation;
   SolveResult result;        ///< status "not run" until solve_design ran the backend
   /// Recovered from result.x when the backend returned a finite x of the right size (whatever
@@ -25,14 +27,37 @@ struct DesignRun {
   double solve_time_s = 0.0;
   double recover_time_s = 0.0;
   double total_time_s = 0.0;
+  /// DesignSettings::reduced: the W-eliminated problem (reduced.hpp) that the backend solved,
+  /// its optimum cᵀx (reduced_objective: γ* for lipschitz max-beta, −β²* for structured
+  /// max-beta, t* for feasible) and the relative back-off δ of γ (γ*(1 + δ)) or β² (β²*(1 − δ))
+  /// at which the gains were recovered (0 for feasible, which needs none). Then result.x and
+  /// objective are the full formulation's point (P, recovered W_i, backed-off scalar) and its
+  /// cᵀx: the achieved objective, what the gains file reports and verify certifies.
+  bool reduced = false;
+  Formulation reduced_formulation;
+  double reduced_objective = kInf;
+  double backoff = 0.0;
 };
 
 /// Builds the formulation (build_formulation), solves it with the named backend, recovers the
 /// design. When solver.x0 is empty the start is default_start(). Throws std::invalid_argument
 /// for bad settings / an unknown backend (before any solve); solver trouble is a status.
-/// settings.reduced = true throws (std::invalid_argument naming "reduced"): the reduced
-/// formulation's gain recovery needs a back-off of γ/β² from its optimum (reduced.hpp) that
-/// this driver does not choose yet.
+///
+/// settings.reduced = true solves build_reduced_formulation instead (DESIGN.md §4; valid only
+/// with per-rule unbounded gains: bound_w none, not dmvt, not max-alpha — otherwise
+/// std::invalid_argument naming "reduced"), then recovers the gains with recover_reduced_gains.
+/// At the reduced max-beta optimum a rule block sits on its margin and the gains are unbounded,
+/// so the scalar is backed off: γ = γ*(1 + δ) (lipschitz) or β² = β²*(1 − δ) (structured), with
+/// δ = 1e-4 first — β* then lies within 5e-5 relative of the reduced optimum (far above the
+/// solver tolerance 1e-8, so the backed-off reduced blocks hold strictly and the gains, growing
+/// like 1/δ, stay finite) — and 1e-3, 1e-2, 1e-1 if recovery fails or the recovered design's
+/// rule blocks keep less than half the margin ε or less than 100·(size + 2)·eps·‖M_k‖_F (a margin
+/// the verifier could not tell from rounding). The run reports the achieved (backed-off)
+/// objective and design, plus reduced_objective and backoff. Objective feasible needs no back-off (the margin
+/// t* < 0 leaves the slack); when t* >= 0 no gain gives margin ε and has_design is false.
+/// A recovery failure at every δ leaves has_design false, result.x empty and the reason in
+/// result.message.
+/// When solver.x0 is given with reduced, it is a start for the reduced problem.
 DesignRun solve_design(const TSModel& model, const DesignSettings& settings, const std::string& backend,
                        const SolverSettings& solver = {});
 
