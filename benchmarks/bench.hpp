@@ -65,6 +65,8 @@ struct Row {
   std::string model_path;
   int vars = 0;
   int blocks = 0;
+  std::uint64_t seed = 0;         ///< synthetic family seed (0 for the FJRM rows)
+  std::string session;            ///< date and load of the run that measured the row
   double bound_p = 1e4;           ///< P <= bound_p I (<= 0: none)
   double bound_w = 1e4;           ///< ||W_i|| <= bound_w (<= 0: none)
   double baseline_rss_mb = 0.0;  ///< peak RSS of a child that only loads the model

@@ -131,6 +131,78 @@ void compare(Row& row) {
   if (!row.has_reference_optimum) row.notes.push_back("no reference reported optimal: the row does not count");
 }
 
+/// Medians, notes, reference comparison of a measured (or reloaded) row; records in `dropped` the
+/// solvers that hit their time limit on the synthetic axis (they are not run at larger r).
+void finalize_row(Row& row, std::map<std::string, std::string>& dropped) {
+  row.notes.clear();
+  for (auto& rec : row.solvers) {
+    summarise(rec);
+    if (!rec.skipped && rec.rep.contains("vars")) {
+      row.vars = rec.rep.value("vars", 0);
+      row.blocks = rec.rep.value("blocks", 0);
+    }
+    if (rec.statuses_varied) row.notes.push_back(rec.solver + ": the status differed between repeats");
+    if (!rec.skipped && (rec.status() == "error" || rec.status() == "crashed" || rec.status() == "killed"))
+      row.notes.push_back(rec.solver + ": " + rec.rep.value("message", ""));
+    if (row.family == "synthetic" && !rec.skipped && is_time_limit(rec.status()) && !dropped.count(rec.solver))
+      dropped[rec.solver] = "time limit reached at r = " + std::to_string(row.rules);
+  }
+  compare(row);
+}
+
+nlohmann::json row_to_json(const Row& row) {
+  nlohmann::json j = {{"family", row.family},   {"rules", row.rules},     {"premises", row.premises},
+                      {"bound_p", row.bound_p}, {"bound_w", row.bound_w}, {"seed", row.seed},
+                      {"baseline_rss_mb", row.baseline_rss_mb}, {"pass_time_s", row.pass_time_s},
+                      {"session", row.session}, {"solvers", nlohmann::json::array()}};
+  for (const auto& s : row.solvers) {
+    nlohmann::json js = {{"solver", s.solver}, {"reference", s.reference}, {"skipped", s.skipped},
+                         {"skip_reason", s.skip_reason}, {"runs", nlohmann::json::array()}};
+    for (const auto& r : s.runs)
+      js["runs"].push_back({{"result", r.result}, {"max_rss_mb", r.max_rss_mb}, {"cpu_s", r.cpu_s}, {"wall_s", r.wall_s}});
+    j["solvers"].push_back(js);
+  }
+  return j;
+}
+
+Row row_from_json(const nlohmann::json& j) {
+  Row row;
+  row.family = j.at("family").get<std::string>();
+  row.rules = j.at("rules").get<int>();
+  row.premises = j.at("premises").get<int>();
+  row.bound_p = j.at("bound_p").get<double>();
+  row.bound_w = j.at("bound_w").get<double>();
+  row.seed = j.at("seed").get<std::uint64_t>();
+  row.baseline_rss_mb = j.at("baseline_rss_mb").get<double>();
+  row.pass_time_s = j.at("pass_time_s").get<double>();
+  row.session = j.at("session").get<std::string>();
+  for (const auto& js : j.at("solvers")) {
+    SolverRecord s;
+    s.solver = js.at("solver").get<std::string>();
+    s.reference = js.at("reference").get<bool>();
+    s.skipped = js.at("skipped").get<bool>();
+    s.skip_reason = js.at("skip_reason").get<std::string>();
+    for (const auto& jr : js.at("runs")) {
+      ChildOutcome o;
+      o.result = jr.at("result");
+      o.max_rss_mb = jr.at("max_rss_mb").get<double>();
+      o.cpu_s = jr.at("cpu_s").get<double>();
+      o.wall_s = jr.at("wall_s").get<double>();
+      s.runs.push_back(std::move(o));
+    }
+    row.solvers.push_back(std::move(s));
+  }
+  return row;
+}
+
+void write_rows_json(const std::string& path, const std::vector<Row>& rows) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& r : rows) j.push_back(row_to_json(r));
+  const std::string tmp = path + ".tmp";
+  std::ofstream(tmp) << j.dump(1) << "\n";
+  std::filesystem::rename(tmp, path);
+}
+
 struct RowPlan {
   std::string family;
   int premises = 0;  // synthetic
@@ -164,6 +236,9 @@ int bench_main(int argc, char** argv) {
   bool no_fjrm = false, no_synth = false;
   app.add_flag("--no-fjrm", no_fjrm, "Skip the FJRM rows");
   app.add_flag("--no-synthetic", no_synth, "Skip the synthetic rows");
+  bool resume = false;
+  app.add_flag("--resume", resume,
+               "Reuse the rows in OUT/rows.json measured with the same family, r, bounds and seed; measure the rest");
   std::string write_models;
   app.add_option("--write-models", write_models, "Only write the rows' model files into this directory and exit");
   CLI11_PARSE(app, argc, argv);
@@ -242,6 +317,14 @@ int bench_main(int argc, char** argv) {
 
   std::vector<Row> rows;
   std::map<std::string, std::string> dropped;  // solver -> why it is no longer run (synthetic axis)
+  std::vector<Row> previous;
+  const std::string rows_json = opt.out_dir + "/rows.json";
+  if (resume && fs::exists(rows_json)) {
+    std::ifstream in(rows_json);
+    for (const auto& j : nlohmann::json::parse(in)) previous.push_back(row_from_json(j));
+    std::cerr << "tsobs_bench: --resume: " << previous.size() << " row(s) in " << rows_json << "\n";
+  }
+  const std::string session = machine.date + " (load " + machine.load_start + ")";
   const std::vector<std::string> all_solvers = [&] {
     std::vector<std::string> v = opt.backends;
     v.insert(v.end(), opt.references.begin(), opt.references.end());
@@ -260,6 +343,23 @@ int bench_main(int argc, char** argv) {
     row.premises = pr.premises;
     row.rules = 1 << pr.premises;
     const bool synthetic = pr.family == "synthetic";
+    row.bound_p = synthetic ? opt.synthetic_bound_p : 1e4;
+    row.bound_w = synthetic ? opt.synthetic_bound_w : 1e4;
+    row.seed = synthetic ? opt.seed : 0;
+    row.session = session;
+    const Row* old_row = nullptr;
+    for (const Row& p : previous)
+      if (p.family == row.family && p.rules == row.rules && p.bound_p == row.bound_p && p.bound_w == row.bound_w &&
+          p.seed == row.seed)
+        old_row = &p;
+    if (old_row) {
+      row = *old_row;
+      finalize_row(row, dropped);
+      rows.push_back(std::move(row));
+      std::cerr << "row " << ri + 1 << "/" << plan.size() << " reused from " << rows_json << ": " << rows.back().label()
+                << " (measured " << rows.back().session << ")\n";
+      continue;
+    }
     const nlohmann::json mj = synthetic ? synthetic_model_json(pr.premises, opt.seed)
                                         : fjrm_model_json(pr.family == "fjrm-z2" ? "z2" : "paper16");
     row.model_path = (work / "models" / (pr.family + "-r" + std::to_string(row.rules) + ".json")).string();
@@ -276,8 +376,6 @@ int bench_main(int argc, char** argv) {
       t.bound_w = rw.bound_w;
       return t;
     };
-    row.bound_p = synthetic ? opt.synthetic_bound_p : 1e4;
-    row.bound_w = synthetic ? opt.synthetic_bound_w : 1e4;
     // Model-only child: the baseline of the RSS column (process + libraries + the model).
     {
       const ChildTask t = make_task(row, "none");
@@ -325,19 +423,7 @@ int bench_main(int argc, char** argv) {
       }
     }
     row.pass_time_s = since(t_row) / opt.repeats;
-    for (auto& rec : row.solvers) {
-      summarise(rec);
-      if (!rec.skipped && rec.rep.contains("vars")) {
-        row.vars = rec.rep.value("vars", 0);
-        row.blocks = rec.rep.value("blocks", 0);
-      }
-      if (rec.statuses_varied) row.notes.push_back(rec.solver + ": the status differed between repeats");
-      if (!rec.skipped && (rec.status() == "error" || rec.status() == "crashed"))
-        row.notes.push_back(rec.solver + ": " + rec.rep.value("message", ""));
-      if (synthetic && !rec.skipped && is_time_limit(rec.status()) && !dropped.count(rec.solver))
-        dropped[rec.solver] = "time limit reached at r = " + std::to_string(row.rules);
-    }
-    compare(row);
+    finalize_row(row, dropped);
     rows.push_back(std::move(row));
     const Row& done = rows.back();
     std::cerr << "row " << ri + 1 << "/" << plan.size() << " done: " << done.label() << ", " << done.vars
@@ -361,6 +447,7 @@ int bench_main(int argc, char** argv) {
       std::cerr << why << "\n";
       stopped = true;
     }
+    write_rows_json(rows_json, rows);
     write_reports(opt, machine, rows, run_notes, since(t_start), false);
   }
   machine = [&] {

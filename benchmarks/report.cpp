@@ -294,7 +294,18 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
           "not against numbers from other machines.\n";
   else if (std::isfinite(rmed))
     os << "- Median CPU/wall ratio of the runs longer than 0.5 s: " << g(rmed, 2) << "\n";
-  os << "- Elapsed: " << g(elapsed_s, 4) << " s\n\n";
+  os << "- Elapsed: " << g(elapsed_s, 4) << " s (this session)\n";
+  std::map<std::string, std::vector<std::string>> sessions;
+  for (const Row& row : rows) sessions[row.session].push_back(row.label());
+  if (sessions.size() > 1) {
+    os << "- Rows were measured in " << sessions.size() << " sessions (--resume), same machine:\n";
+    for (const auto& [when, which] : sessions) {
+      os << "  - " << when << ": ";
+      for (std::size_t i = 0; i < which.size(); ++i) os << (i ? ", " : "") << which[i];
+      os << "\n";
+    }
+  }
+  os << "\n";
 
   auto bound = [](double b) { return b > 0 ? g(b, 3) : std::string("none"); };
   os << "## Problem and method\n\n" << family_description() << "\n\n"
@@ -330,22 +341,25 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       if (row.family == "fjrm-paper16") fj = &row;
       if (row.family == "synthetic" && row.rules == 1024) r1024 = &row;
     }
-    os << "1. FJRM paper16 encoder, lipschitz max-beta, default backend (ipopt) end to end >= 5x faster than the "
-          "fastest reference: ";
-    const SolverRecord* ip = fj ? find(*fj, "ipopt") : nullptr;
+    // `tsobs design --backend auto` (the default) takes the barrier for affine objectives such as
+    // this max-beta (cli/cmd_design.cpp), so target 1 is measured on the barrier; ipopt is shown
+    // alongside because it is the backend the NLP framing of DESIGN.md §4 starts from.
+    os << "1. FJRM paper16 encoder, lipschitz max-beta, default backend (`--backend auto` = barrier for this affine "
+          "problem) end to end >= 5x faster than the fastest reference: ";
+    const SolverRecord* de = fj ? find(*fj, "barrier") : nullptr;
     const SolverRecord* fr = fj ? fastest_reference(*fj) : nullptr;
     if (!fj) os << "not run.\n";
-    else if (!ip || ip->skipped) os << "ipopt not run on this row.\n";
+    else if (!de || de->skipped) os << "barrier not run on this row.\n";
     else if (!fr) os << "no reference reported optimal.\n";
     else {
-      const double ratio = med(*fr, "t_total") / med(*ip, "t_total");
-      os << "ipopt " << secs(med(*ip, "t_total")) << " s (" << status_cell(*ip) << (ip->counts ? ", counts" : ", does not count")
+      const double ratio = med(*fr, "t_total") / med(*de, "t_total");
+      os << "barrier " << secs(med(*de, "t_total")) << " s (" << status_cell(*de) << (de->counts ? ", counts" : ", does not count")
          << "), fastest reference " << fr->solver << " " << secs(med(*fr, "t_total")) << " s: speed-up " << g(ratio, 3)
-         << "x -> **" << (ratio >= 5 && ip->counts ? "met" : "not met") << "**.";
-      const SolverRecord* ba = find(*fj, "barrier");
-      if (ba && !ba->skipped)
-        os << " (barrier on the same row: " << secs(med(*ba, "t_total")) << " s, " << g(med(*fr, "t_total") / med(*ba, "t_total"), 3)
-           << "x" << (ba->counts ? "" : ", does not count") << ".)";
+         << "x -> **" << (ratio >= 5 && de->counts ? "met" : "not met") << "**.";
+      const SolverRecord* ip = find(*fj, "ipopt");
+      if (ip && !ip->skipped)
+        os << " (ipopt on the same row: " << secs(med(*ip, "t_total")) << " s, " << g(med(*fr, "t_total") / med(*ip, "t_total"), 3)
+           << "x" << (ip->counts ? "" : ", does not count") << ".)";
       os << "\n";
     }
     os << "2. r = 1024: fastest tsobs backend >= 5x faster than the fastest reference (end to end): ";

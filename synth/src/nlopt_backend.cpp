@@ -121,6 +121,12 @@ std::string result_name(nlopt::result r) {
 class BlockEigen {
  public:
   explicit BlockEigen(const Problem& p) : problem_(p) {
+    // Reserved so that the vectors never relocate: Eigen 3.4's SelfAdjointEigenSolver(size)
+    // leaves m_info uninitialised, and moving it on reallocation loads an invalid enum value
+    // (undefined behaviour, reported by UBSan in .ci/sanitize.sh).
+    work_.reserve(p.blocks.size());
+    solver_.reserve(p.blocks.size());
+    weights_.reserve(p.blocks.size());
     for (const Block& b : p.blocks) {
       work_.emplace_back(b.size, b.size);
       solver_.emplace_back(b.size);
