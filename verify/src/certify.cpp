@@ -493,7 +493,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
   if (all_proved && beyond_rounding) {
     out.verdict = Verdict::Verified;
     out.message = "verified: all " + std::to_string(out.blocks.size()) + " blocks of the " + gains.condition +
-                  " condition (alpha = " + fmt(gains.alpha) +
+                  " condition (alpha = " + fmt(gains.alpha, "%.10g") +
                   ") proved negative definite by a rounding-aware Cholesky test (Rump 2006); margin " +
                   fmt(out.margin) + " >= " + fmt(settings.margin_factor) + " x proof bound " + fmt(out.proof_bound) +
                   eig_note;
@@ -541,7 +541,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
       if (chk.valid) {
         out.verdict = Verdict::Infeasible;
         out.message = "infeasible: no common-P design exists for the " + gains.condition + " condition with alpha = " +
-                      fmt(gains.alpha) + " (" + rep.certificate->reason + "); " + chk.message + "; " + why + eig_note;
+                      fmt(gains.alpha, "%.10g") + " (" + rep.certificate->reason + "); " + chk.message + "; " + why + eig_note;
       } else {
         cert_note = "; the detectability analysis proposed a certificate of infeasibility but it did not re-check (" +
                     chk.message + ")";
