@@ -131,11 +131,6 @@ constexpr double kDiverged = 1e15;
 // λI − A − sI), whose regularised direction has an arbitrary, huge length; any well-posed step
 // is far shorter (it would still let a variable grow 1000-fold per step).
 constexpr double kMaxMove = 1e3;
-// pd_kernel sums over the coefficients' supports when that needs this many times fewer
-// products than its GEMM: short dot products cost more per product than the blocked GEMM. On the
-// FJRM encoder row (rule blocks n = 12, v = 34; P's coefficients touch 3–8 rows, a gain entry's
-// 1–2) the sums need ~4x fewer products and took 22 % fewer instructions in the kernel.
-constexpr double kSparseKernelGain = 2.0;
 
 struct Entry {
   int row;
@@ -371,23 +366,6 @@ class Barrier {
       pos.reserve(static_cast<std::size_t>(v) * (v + 1) / 2);
       for (int a = 0; a < v; ++a)
         for (int q = 0; q <= a; ++q) pos.push_back(sys_.position(b.vars[a], b.vars[q]));
-      // Row supports of the F_a, and whether pd_kernel's sum over them beats the GEMM (products
-      // counted: min(|R_a|, |R_q|)·n per pair against n² per pair).
-      auto& sup = work_[k].support;
-      sup.resize(v);
-      for (int a = 0; a < v; ++a) {
-        for (const Entry& e : b.F[a]) {
-          sup[a].push_back(e.row);
-          sup[a].push_back(e.col);
-        }
-        std::sort(sup[a].begin(), sup[a].end());
-        sup[a].erase(std::unique(sup[a].begin(), sup[a].end()), sup[a].end());
-      }
-      double sparse_cost = 0.0;
-      for (int a = 0; a < v; ++a)
-        for (int q = 0; q <= a; ++q) sparse_cost += static_cast<double>(std::min(sup[a].size(), sup[q].size())) * b.size;
-      const double gemm_cost = 0.5 * v * (v + 1.0) * b.size * b.size;
-      work_[k].sparse_kernel = sparse_cost * kSparseKernelGain < gemm_cost;
     }
     g_buf_.resize(scratch);
     gt_buf_.resize(scratch);
@@ -847,8 +825,6 @@ class Barrier {
     Eigen::LLT<Mat> llt;
     double logdet = 0.0;
     std::vector<int> hpos;
-    std::vector<std::vector<int>> support;  ///< per local variable: the rows its F touches
-    bool sparse_kernel = false;             ///< pd_kernel sums over supports (see there)
     // primal–dual only
     Mat S;                ///< Z⁻¹
     Mat X;
@@ -927,29 +903,10 @@ class Barrier {
     // h_ is symmetric (tr(F_i L F_j R) = tr(F_j L F_i R) for symmetric L, R): only its lower
     // triangle is formed and read.
     h_.resize(count, count);
-    const BlockWork& w = work_[k];
-    if (!w.sparse_kernel || count != static_cast<int>(w.support.size())) {
-      h_.triangularView<Eigen::Lower>() = Y.transpose() * GT;  // half the GEMM
-      return;
-    }
-    // Supports: L F_i is zero outside the columns R_i (the rows F_i touches, F_i symmetric), so
-    // h_ij = Σ_{q ∈ R_i} (L F_i)(:,q)·(F_j R)(:,q), n-long dot products; by symmetry the
-    // variable with the smaller support plays i.
-    using CVec = Eigen::Map<const Vec>;
-    for (int j = 0; j < count; ++j) {
-      for (int i = j; i < count; ++i) {
-        const bool swap = w.support[j].size() < w.support[i].size();
-        const int a = swap ? j : i, c = swap ? i : j;
-        const double* ya = Y.col(a).data();
-        const double* gc = GT.col(c).data();
-        double sum = 0.0;
-        for (int q : w.support[a]) {
-          const std::size_t off = static_cast<std::size_t>(q) * n;
-          sum += CVec(ya + off, n).dot(CVec(gc + off, n));
-        }
-        h_(i, j) = sum;
-      }
-    }
+    // A sum over the coefficients' row supports needs ~4x fewer products on the FJRM rule blocks
+    // (7 % fewer instructions in all), but its different rounding sent the fjrm-z2 row from
+    // optimal in 20 iterations to a stall at 47 (benchmark of 2013ecf): the GEMM stays.
+    h_.triangularView<Eigen::Lower>() = Y.transpose() * GT;  // half the GEMM
   }
 
 
