@@ -4,6 +4,7 @@
 // differences of the gradient (and against the dense formula), agreement with SDPA on an
 // exported problem, and the structured lipschitz max-beta family of build_formulation with solve
 // times (r = 16, 64; 256 and 1024 are in the hidden [barrier-timing] case).
+#include "random_models.hpp"
 #include "tsobs/synth/backend.hpp"
 #include "tsobs/synth/barrier.hpp"
 #include "tsobs/synth/conditions.hpp"
@@ -144,34 +145,8 @@ Problem random_structured_problem(std::mt19937& rng) {
   return p;
 }
 
-/// A T-S model with r random rules (n = 6, p = 2): A_i = R_i − (λ_max(He R_i)/2 + 1.1) I, so
-/// He(A_i) ⪯ −2.2 I and P = I, W = 0 satisfies the lipschitz block for γ > 1/1.2 (the problem is
-/// feasible, and P ⪰ I keeps γ* > 0: a bounded optimum). Rules are drawn in order from one
-/// stream, so the first r rules of a larger family are the smaller family.
-tsobs::TSModel random_ts_model(int rules, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g;
-  tsobs::TSModel m;
-  m.name = "random";
-  const int n = 6;
-  for (int i = 0; i < n; ++i) m.states.push_back("x" + std::to_string(i + 1));
-  m.inputs = {"u"};
-  m.outputs = {"y1", "y2"};
-  m.C = Mat::Zero(2, n);
-  m.C(0, 0) = 1.0;
-  m.C(1, 3) = 1.0;
-  for (int i = 0; i < rules; ++i) {
-    Mat R(n, n);
-    for (int a = 0; a < n; ++a)
-      for (int b = 0; b < n; ++b) R(a, b) = g(rng);
-    Eigen::SelfAdjointEigenSolver<Mat> es(R + R.transpose(), Eigen::EigenvaluesOnly);
-    m.A.push_back(R - (es.eigenvalues().maxCoeff() / 2.0 + 1.1) * Mat::Identity(n, n));
-    Mat B = Mat::Zero(n, 1);
-    B(3, 0) = 1.0;
-    m.B.push_back(B);
-  }
-  return m;
-}
+/// The random family of random_models.hpp with y2 = x4 alone.
+tsobs::TSModel random_ts_model(int rules, unsigned seed) { return tsobs::test::random_ts_model(rules, seed, 0.0); }
 
 DesignSettings lipschitz_max_beta_settings(std::optional<double> bound_w) {
   DesignSettings ds;

@@ -3,6 +3,7 @@
 // is a point of the full formulation with unbounded gains. Checked: the reduced optimum brackets
 // the full optimum (reduced <= full at any gain bound, full at a bound the recovered gains
 // satisfy <= achieved), the design is verified by verify::certify, bad combinations are refused.
+#include "random_models.hpp"
 #include "tsobs/synth/design.hpp"
 #include "tsobs/verify/certify.hpp"
 
@@ -26,33 +27,8 @@ constexpr double kTol = 1e-8;  // SolverSettings::tolerance default
 // solves compared, so 2·100·tol relative.
 constexpr double kAgree = 200.0 * kTol;
 
-/// n = 6, p = 2, r random rules with P = I, W = 0 strictly feasible for lipschitz at γ > 1/1.2
-/// (A_i = R_i − (λ_max(He R_i)/2 + 1.1) I), as in test_reduced.cpp.
-tsobs::TSModel random_model(int rules, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g;
-  tsobs::TSModel m;
-  m.name = "random";
-  const int n = 6;
-  for (int i = 0; i < n; ++i) m.states.push_back("x" + std::to_string(i + 1));
-  m.inputs = {"u"};
-  m.outputs = {"y1", "y2"};
-  m.C = Mat::Zero(2, n);
-  m.C(0, 0) = 1.0;
-  m.C(1, 3) = 1.0;
-  m.C(1, 4) = 0.5;
-  for (int i = 0; i < rules; ++i) {
-    Mat R(n, n);
-    for (int a = 0; a < n; ++a)
-      for (int b = 0; b < n; ++b) R(a, b) = g(rng);
-    Eigen::SelfAdjointEigenSolver<Mat> es(R + R.transpose(), Eigen::EigenvaluesOnly);
-    m.A.push_back(R - (es.eigenvalues().maxCoeff() / 2.0 + 1.1) * Mat::Identity(n, n));
-    Mat B = Mat::Zero(n, 1);
-    B(3, 0) = 1.0;
-    m.B.push_back(B);
-  }
-  return m;
-}
+/// The lipschitz test family (random_models.hpp), as in test_reduced.cpp.
+tsobs::TSModel random_model(int rules, unsigned seed) { return tsobs::test::random_ts_model(rules, seed); }
 
 /// κ_P = 100 as in test_reduced.cpp (there the solvers agree to solver tolerance).
 DesignSettings reduced_settings(Objective o) {

@@ -2,6 +2,7 @@
 // blocks are N_Vᵀ M_i N_V, the reduced optimum is the full optimum with unbounded gains (an
 // infimum: reduced <= full at every gain bound κ_W, and the recovered gains attain it), the
 // recovered gains make every full block negative definite, bad input, and solve times.
+#include "random_models.hpp"
 #include "tsobs/synth/backend.hpp"
 #include "tsobs/synth/conditions.hpp"
 #include "tsobs/synth/reduced.hpp"
@@ -28,31 +29,10 @@ constexpr double kTol = 1e-8;  // SolverSettings::tolerance default
 // inexact centring: 10·tol per solve.
 constexpr double kAgree = 20.0 * kTol;
 
-/// n = 6, p = 2, r random rules A_i = R_i − (λ_max(He R_i)/2 + 1.1) I (so P = I, W = 0 is strictly
-/// feasible for lipschitz at γ > 1/1.2 and nominal at t > −2.2), and a random structured mismatch.
+/// The random family of random_models.hpp plus a fixed structured mismatch channel.
 tsobs::TSModel random_model(int rules, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g;
-  tsobs::TSModel m;
-  m.name = "random";
   const int n = 6;
-  for (int i = 0; i < n; ++i) m.states.push_back("x" + std::to_string(i + 1));
-  m.inputs = {"u"};
-  m.outputs = {"y1", "y2"};
-  m.C = Mat::Zero(2, n);
-  m.C(0, 0) = 1.0;
-  m.C(1, 3) = 1.0;
-  m.C(1, 4) = 0.5;
-  for (int i = 0; i < rules; ++i) {
-    Mat R(n, n);
-    for (int a = 0; a < n; ++a)
-      for (int b = 0; b < n; ++b) R(a, b) = g(rng);
-    Eigen::SelfAdjointEigenSolver<Mat> es(R + R.transpose(), Eigen::EigenvaluesOnly);
-    m.A.push_back(R - (es.eigenvalues().maxCoeff() / 2.0 + 1.1) * Mat::Identity(n, n));
-    Mat B = Mat::Zero(n, 1);
-    B(3, 0) = 1.0;
-    m.B.push_back(B);
-  }
+  tsobs::TSModel m = tsobs::test::random_ts_model(rules, seed);
   tsobs::Mismatch mm;
   mm.H = Mat::Zero(n, 1);
   mm.H(3, 0) = -1.0;
