@@ -20,7 +20,7 @@
 // Monteiro 1997; what SDPA does), x kept strictly feasible. Stopping rule: the gap
 // Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) with the dual residual
 // r = c + Σ_k tr(F_k· X_k) − w_l + w_u small enough that its effect, estimated as
-// ‖r‖∞·max(1, ‖x‖∞), is below 100·tolerance·max(1, |cᵀx|) (details at follow_path_pd). A stall
+// max_j |r_j|·max(1, |x_j|), is below 100·tolerance·max(1, |cᵀx|) (details at follow_path_pd). A stall
 // close to that returns the best point as Feasible with its gap bound; a stall far from it
 // restarts with the primal method.
 // Why it is the default: on the lipschitz max-beta family (n = 6, p = 2) the primal method's
@@ -346,6 +346,11 @@ std::vector<std::vector<int>> hessian_pattern(const IProblem& ip) {
     r.erase(std::unique(r.begin(), r.end()), r.end());
   }
   return rows;
+}
+
+/// Estimate of the residual's effect rᵀ(x − x*) on the gap: max_j |r_j|·max(1, |x_j|).
+double residual_term(const Vec& r, const Vec& x) {
+  return (r.cwiseAbs().array() * x.cwiseAbs().array().max(1.0)).maxCoeff();
 }
 
 enum class StepOutcome { Centered, Stepped, Stalled, Singular };
@@ -683,7 +688,7 @@ class Barrier {
     double cert = kInf;
     if (inside) {
       const Vec r2 = dual_residual();
-      cert = complementarity() + r2.lpNorm<Eigen::Infinity>() * std::max(1.0, x_.lpNorm<Eigen::Infinity>());
+      cert = complementarity() + residual_term(r2, x_);
     }
     for (std::size_t k = 0; k < work_.size(); ++k) work_[k].X = X0[k];
     wl_ = wl0;
@@ -752,20 +757,7 @@ class Barrier {
   void max_steps(double& ap, double& ad, double cap) {
     ap = cap;
     ad = cap;
-    for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
-      BlockWork& w = work_[k];
-      w.T = w.Z + ap * w.dZ;  // lower triangles are what LLT reads
-      trial_llt_.compute(w.T);
-      if (trial_llt_.info() != Eigen::Success) ap = std::min(ap, max_step(w.llt, w.dZ));
-      if (ad > 0.0) {
-        w.T = w.X + ad * w.dX;
-        trial_llt_.compute(w.T);
-        if (trial_llt_.info() != Eigen::Success) {
-          xllt_.compute(w.X);
-          ad = xllt_.info() != Eigen::Success ? 0.0 : std::min(ad, max_step(xllt_, w.dX));
-        }
-      }
-    }
+    // The bounds first: they are cheap, and every cap they lower saves block tests.
     for (int j = 0; j < ip_.nv; ++j) {
       if (std::isfinite(ip_.lower(j))) {
         if (dx_(j) < 0.0) ap = std::min(ap, (x_(j) - ip_.lower(j)) / -dx_(j));
@@ -774,6 +766,35 @@ class Barrier {
       if (std::isfinite(ip_.upper(j))) {
         if (dx_(j) > 0.0) ap = std::min(ap, (ip_.upper(j) - x_(j)) / dx_(j));
         if (dwu_(j) < 0.0) ad = std::min(ad, wu_(j) / -dwu_(j));
+      }
+    }
+    // Blocks in the order of the steps they limited in the previous call, smallest first: the
+    // blocks that limit a step tend to limit the next one, and once ap (ad) is down to their
+    // value the others pass with one Cholesky test. On the FJRM row this cut the eigenvalue
+    // problems per solve from 457 to 163 (each costs several Choleskys of the block) and the
+    // solve time by 7 %; the steps are the same minimum over the blocks.
+    order_by_last_step(primal_order_, primal_last_);
+    for (int k : primal_order_) {
+      BlockWork& w = work_[k];
+      w.T = w.Z + ap * w.dZ;  // lower triangles are what LLT reads
+      trial_llt_.compute(w.T);
+      primal_last_[k] = kInf;
+      if (trial_llt_.info() != Eigen::Success) {
+        primal_last_[k] = max_step(w.llt, w.dZ);
+        ap = std::min(ap, primal_last_[k]);
+      }
+    }
+    order_by_last_step(dual_order_, dual_last_);
+    for (int k : dual_order_) {
+      if (!(ad > 0.0)) break;
+      BlockWork& w = work_[k];
+      w.T = w.X + ad * w.dX;
+      trial_llt_.compute(w.T);
+      dual_last_[k] = kInf;
+      if (trial_llt_.info() != Eigen::Success) {
+        xllt_.compute(w.X);
+        dual_last_[k] = xllt_.info() != Eigen::Success ? 0.0 : max_step(xllt_, w.dX);
+        ad = std::min(ad, dual_last_[k]);
       }
     }
   }
@@ -866,6 +887,16 @@ class Barrier {
     Eigen::SelfAdjointEigenSolver<Mat> es(0.5 * (M + M.transpose()), Eigen::EigenvaluesOnly);
     const double lmin = es.eigenvalues().minCoeff();
     return lmin < 0.0 ? -1.0 / lmin : kInf;
+  }
+
+  /// order = the block indices sorted by last (ascending, stable); sizes them on first use.
+  void order_by_last_step(std::vector<int>& order, std::vector<double>& last) const {
+    if (order.size() != ip_.blocks.size()) {
+      order.resize(ip_.blocks.size());
+      for (std::size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
+      last.assign(ip_.blocks.size(), kInf);
+    }
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return last[a] < last[b]; });
   }
 
   bool dX_finite() const {
@@ -1071,6 +1102,8 @@ class Barrier {
   Vec wl_, wu_, dwl_, dwu_, dwla_, dwua_, dxa_;
   Vec dxk_, dwlk_, dwuk_;
   Eigen::LLT<Mat> xllt_;
+  std::vector<int> primal_order_, dual_order_;   ///< max_steps: block order
+  std::vector<double> primal_last_, dual_last_;  ///< max_steps: last step limit per block
 };
 
 /// Dense M_k(x) (affine part; bilinear terms are rejected before this is used).
@@ -1232,9 +1265,14 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
 ///
 /// Gap estimate. With the dual residual r = c + Σ tr(F X) − w_l + w_u, for any feasible x*
 ///   cᵀx − p* <= Σ tr(X Z) + Σ w·slack + rᵀ(x − x*).
-/// The run uses  bound = Σ tr(XZ) + Σ w·slack + ‖r‖∞·max(1, ‖x‖∞), a bound when r = 0 and an
-/// estimate otherwise (the residual term counts one variable of the size of the largest, not
-/// all of them: ‖r‖₁ would ask for residuals below the rounding of r itself), and stops when
+/// The run uses  bound = Σ tr(XZ) + Σ w·slack + max_j |r_j|·max(1, |x_j|) (residual_term), a
+/// bound when r = 0 and an estimate otherwise: the residual term counts one variable at full
+/// weight, each residual paired with its own variable (a sum over all of them would ask for
+/// residuals below the rounding of r itself). Until 2026-12 it was ‖r‖∞·max(1, ‖x‖∞), which
+/// pairs the residual of a size-1 variable with a gain near its bound 1e4: on the fjrm-z2 row
+/// that put the stop on a knife edge (bound 1.48e-5 against the limit 1.76e-5 with the residual
+/// at its rounding floor 1.5e-9), and a change of rounding (another kernel, -march=native) turned
+/// 20 iterations into a 42-iteration stall at the same objective. It stops when
 /// Σ tr(XZ) + Σ w·slack <= tolerance·s and bound <= 100·tolerance·s, s = max(1, |cᵀx|); when
 /// only the residual term is too large it first tries an exact dual correction
 /// (Barrier::certified_gap). A plain relative residual test is not enough: with P or the gains
@@ -1254,7 +1292,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
   constexpr double kTau = 0.95;  // fraction of the step to the boundary (SDPA uses 0.9–0.95)
   constexpr int kStallIterations = 15;
   constexpr int kCertifyAttempts = 3;  // each costs one assembly and factorisation
-  // The residual term counts the largest variable at full weight, a pessimistic estimate of
+  // The residual term counts one variable at full weight, a pessimistic estimate of
   // rᵀ(x − x*): it may exceed the tolerance by this factor (the false optimum it guards
   // against was 1e5 above it; the problem-set lipschitz problem stalls 30 above).
   constexpr double kResidualSlack = 100.0;
@@ -1275,7 +1313,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
   for (;;) {
     const double gap = bar.complementarity();
     const Vec r = bar.dual_residual();
-    const double bound = gap + r.lpNorm<Eigen::Infinity>() * std::max(1.0, bar.x().lpNorm<Eigen::Infinity>());
+    const double bound = gap + residual_term(r, bar.x());
     const double obj = ip.c.dot(bar.x());
     rep.gap = bound;
     rep.t = m / gap;
