@@ -11,6 +11,7 @@ endif()
 option(TSOBS_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(TSOBS_BUILD_BENCHMARKS "Build the solve-time benchmark" ON)
 option(TSOBS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TSOBS_NATIVE_ARCH "Compile for the CPU of the build machine (-march=native); OFF: a portable x86-64 binary" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
@@ -21,12 +22,36 @@ find_package(CLI11 REQUIRED)
 find_package(Ipopt REQUIRED)        # cmake/FindIpopt.cmake (pkg-config only in Debian's 3.11)
 find_package(SuiteSparse REQUIRED)  # cmake/FindSuiteSparse.cmake (CHOLMOD)
 
+# -march=native lets Eigen's dense kernels use the build machine's vector units (AVX2/FMA,
+# AVX-512): the barrier backend's FJRM solve takes 15-20 % less time (measured on the benchmark
+# machine, DESIGN.md §8). It applies to every target alike: Eigen objects compiled with different
+# vector widths must not meet in one program (their alignment differs). -ffp-contract=off keeps
+# our own scalar expressions rounded operation by operation, the model verify/'s rounding-error
+# bounds are stated in (GCC would otherwise fuse a*b + c in C++ code; Eigen's explicit FMA
+# kernels round once where the bounds allow two, so they stay valid).
+if(TSOBS_NATIVE_ARCH)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native TSOBS_HAVE_MARCH_NATIVE)
+  if(TSOBS_HAVE_MARCH_NATIVE)
+    add_compile_options(-march=native)
+  else()
+    message(STATUS "tsobs: the compiler does not take -march=native; building for the generic target")
+  endif()
+endif()
+add_compile_options(-ffp-contract=off)
+
 add_library(tsobs_warnings INTERFACE)
 target_compile_options(tsobs_warnings INTERFACE -Wall -Wextra)
 # GCC 12 reports -Wrestrict false positives inside libstdc++'s std::string operator+ at -O2
 # (GCC bug 105651, fixed in GCC 13); they are not in our code.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   target_compile_options(tsobs_warnings INTERFACE -Wno-restrict)
+  # With -march=native, GCC 12 flags the self-initialised `__m256d __Y = __Y;` of its own
+  # avxintrin.h (_mm256_undefined_pd) as maybe-uninitialized wherever Eigen inlines it: thousands
+  # of identical warnings, none in our code (GCC bug 105593, fixed in GCC 13).
+  if(TSOBS_NATIVE_ARCH)
+    target_compile_options(tsobs_warnings INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 if(TSOBS_SANITIZE)
   target_compile_options(tsobs_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
