@@ -217,38 +217,42 @@ IProblem build_internal(const Problem& pb, const std::vector<int>& to_internal, 
   return ip;
 }
 
-/// The sparse symmetric Newton matrix (lower triangle, fixed pattern) and its CHOLMOD factor:
-/// analysed once, factorised numerically per Newton step.
+/// The sparse symmetric Newton matrix (fixed pattern) and its CHOLMOD factor: analysed once,
+/// factorised numerically per Newton step.
+/// Storage: the matrix permuted by CHOLMOD's fill-reducing order P (chosen once, on the
+/// pattern), upper triangle, analysed in natural order. cholmod_factorize then reads it as it is;
+/// with the lower triangle in original order it transposes and permutes it on every
+/// factorisation (cholmod_ptranspose: 4 % of the FJRM solve). position(), solve() and
+/// multiply() take original indices.
 class CholmodSystem {
  public:
+  /// rows_of_col[j]: the rows i >= j of column j of the lower triangle, ascending.
   CholmodSystem(int n, const std::vector<std::vector<int>>& rows_of_col) : n_(n) {
     cholmod_start(&cm_);
     cm_.print = 0;  // failures are reported through our status, not printed
-    std::size_t nnz = 0;
-    for (const auto& r : rows_of_col) nnz += r.size();
-    A_ = cholmod_allocate_sparse(n, n, nnz, 1, 1, -1, CHOLMOD_REAL, &cm_);
-    if (A_ == nullptr) {
-      cholmod_finish(&cm_);
-      throw std::bad_alloc();
-    }
-    int* Ap = static_cast<int*>(A_->p);
-    int* Ai = static_cast<int*>(A_->i);
-    double* Ax = static_cast<double*>(A_->x);
-    std::size_t pos = 0;
-    for (int j = 0; j < n; ++j) {
-      Ap[j] = static_cast<int>(pos);
-      for (int i : rows_of_col[j]) {
-        Ai[pos] = i;
-        Ax[pos] = 0.0;
-        ++pos;
-      }
-    }
-    Ap[n] = static_cast<int>(pos);
-    L_ = cholmod_analyze(A_, &cm_);
-    if (L_ == nullptr) {
+    try {
+      const std::vector<int> perm = fill_reducing_order(rows_of_col);
+      pinv_.assign(n, 0);
+      for (int k = 0; k < n; ++k) pinv_[perm[k]] = k;
+      std::vector<std::vector<int>> upper(n);  // upper[c]: rows r <= c of the permuted matrix
+      std::size_t nnz = 0;
+      for (int j = 0; j < n; ++j)
+        for (int i : rows_of_col[j]) {
+          const int a = pinv_[i], b = pinv_[j];
+          upper[std::max(a, b)].push_back(std::min(a, b));
+          ++nnz;
+        }
+      for (auto& r : upper) std::sort(r.begin(), r.end());
+      A_ = pattern_matrix(upper, nnz, 1);
+      cm_.nmethods = 1;
+      cm_.method[0].ordering = CHOLMOD_NATURAL;
+      cm_.postorder = 0;  // a postordering would be a permutation again
+      L_ = cholmod_analyze(A_, &cm_);
+      if (L_ == nullptr) throw std::runtime_error("barrier backend: CHOLMOD symbolic analysis failed");
+    } catch (...) {
       cholmod_free_sparse(&A_, &cm_);
       cholmod_finish(&cm_);
-      throw std::runtime_error("barrier backend: CHOLMOD symbolic analysis failed");
+      throw;
     }
   }
   CholmodSystem(const CholmodSystem&) = delete;
@@ -262,14 +266,16 @@ class CholmodSystem {
 
   double* values() { return static_cast<double*>(A_->x); }
   std::size_t nnz() const { return static_cast<const int*>(A_->p)[n_]; }
-  /// Position of (row, col), row >= col, in values(); −1 if not in the pattern.
+  /// Position of (row, col) (original indices, row >= col) in values(); −1 if not in the pattern.
   int position(int row, int col) const {
+    const int r = std::min(pinv_[row], pinv_[col]);
+    const int c = std::max(pinv_[row], pinv_[col]);
     const int* Ap = static_cast<const int*>(A_->p);
     const int* Ai = static_cast<const int*>(A_->i);
-    const int* first = Ai + Ap[col];
-    const int* last = Ai + Ap[col + 1];
-    const int* it = std::lower_bound(first, last, row);
-    return (it != last && *it == row) ? static_cast<int>(it - Ai) : -1;
+    const int* first = Ai + Ap[c];
+    const int* last = Ai + Ap[c + 1];
+    const int* it = std::lower_bound(first, last, r);
+    return (it != last && *it == r) ? static_cast<int>(it - Ai) : -1;
   }
   /// Numeric factorisation; false when the matrix is not (numerically) positive definite.
   bool factorize() {
@@ -297,25 +303,69 @@ class CholmodSystem {
   /// cholmod_solve2 with workspaces kept across calls (B_, X_, Y_, E_): no allocation per solve.
   Vec raw_solve(const Vec& b) {
     ensure_dense();
-    std::copy(b.data(), b.data() + n_, static_cast<double*>(B_->x));
+    permute_in(b, B_);
     Vec x(n_);
     if (!cholmod_solve2(CHOLMOD_A, L_, B_, nullptr, &X_, nullptr, &Y_, &E_, &cm_) || X_ == nullptr) {
       x.setConstant(std::numeric_limits<double>::quiet_NaN());
     } else {
-      std::copy(static_cast<double*>(X_->x), static_cast<double*>(X_->x) + n_, x.data());
+      permute_out(X_, x);
     }
     return x;
   }
 
-  /// A·x with the symmetric A stored as its lower triangle.
+  /// A·x with the symmetric A stored as its upper triangle.
   Vec multiply(const Vec& x) {
     ensure_dense();
-    std::copy(x.data(), x.data() + n_, static_cast<double*>(B_->x));
+    permute_in(x, B_);
     double one[2] = {1.0, 0.0}, zero[2] = {0.0, 0.0};
     cholmod_sdmult(A_, 0, one, zero, B_, P_, &cm_);
     Vec y(n_);
-    std::copy(static_cast<double*>(P_->x), static_cast<double*>(P_->x) + n_, y.data());
+    permute_out(P_, y);
     return y;
+  }
+
+  /// to(P(i)) = from(i) and back.
+  void permute_in(const Vec& from, cholmod_dense* to) const {
+    double* t = static_cast<double*>(to->x);
+    for (int i = 0; i < n_; ++i) t[pinv_[i]] = from(i);
+  }
+  void permute_out(const cholmod_dense* from, Vec& to) const {
+    const double* f = static_cast<const double*>(from->x);
+    for (int i = 0; i < n_; ++i) to(i) = f[pinv_[i]];
+  }
+
+  /// A pattern matrix (values 0) with columns cols (ascending rows), symmetric storage stype.
+  cholmod_sparse* pattern_matrix(const std::vector<std::vector<int>>& cols, std::size_t nnz, int stype) {
+    cholmod_sparse* M = cholmod_allocate_sparse(n_, n_, nnz, 1, 1, stype, CHOLMOD_REAL, &cm_);
+    if (M == nullptr) throw std::bad_alloc();
+    int* Mp = static_cast<int*>(M->p);
+    int* Mi = static_cast<int*>(M->i);
+    double* Mx = static_cast<double*>(M->x);
+    std::size_t pos = 0;
+    for (int j = 0; j < n_; ++j) {
+      Mp[j] = static_cast<int>(pos);
+      for (int i : cols[j]) {
+        Mi[pos] = i;
+        Mx[pos] = 0.0;
+        ++pos;
+      }
+    }
+    Mp[n_] = static_cast<int>(pos);
+    return M;
+  }
+
+  /// CHOLMOD's fill-reducing order (its default choice among its methods) of the pattern.
+  std::vector<int> fill_reducing_order(const std::vector<std::vector<int>>& lower) {
+    std::size_t nnz = 0;
+    for (const auto& r : lower) nnz += r.size();
+    cholmod_sparse* T = pattern_matrix(lower, nnz, -1);
+    cholmod_factor* F = cholmod_analyze(T, &cm_);
+    cholmod_free_sparse(&T, &cm_);
+    if (F == nullptr) throw std::runtime_error("barrier backend: CHOLMOD symbolic analysis failed");
+    const int* p = static_cast<const int*>(F->Perm);
+    std::vector<int> perm(p, p + n_);
+    cholmod_free_factor(&F, &cm_);
+    return perm;
   }
 
   void ensure_dense() {
@@ -325,6 +375,7 @@ class CholmodSystem {
   }
 
   int n_;
+  std::vector<int> pinv_;  ///< original index → position in the permuted matrix
   cholmod_common cm_{};
   cholmod_sparse* A_ = nullptr;
   cholmod_factor* L_ = nullptr;
