@@ -81,25 +81,35 @@ std::string csv_field(std::string s) {
   return out + "\"";
 }
 
-/// Least-squares slope of log t against log r, with the number of points used.
+/// Least-squares slope of log t against log r, with the number of points used and the
+/// iteration counts at both ends.
 struct Fit {
   double slope = kNaN;
   int points = 0;
   int r_lo = 0, r_hi = 0;
+  double it_lo = kNaN, it_hi = kNaN;
 };
-Fit fit_slope(const std::vector<Row>& rows, const std::string& solver, const char* key) {
+/// per_iteration: t / iterations (runs that report an iteration count only), which separates the
+/// cost of one Newton step from the growth of the iteration count.
+Fit fit_slope(const std::vector<Row>& rows, const std::string& solver, const char* key, bool per_iteration = false) {
   std::vector<double> x, y;
   Fit f;
   for (const Row& row : rows) {
     if (row.family != "synthetic" || row.rules < 64 || row.rules > 4096) continue;
     for (const SolverRecord& s : row.solvers) {
       if (s.solver != solver || s.skipped || !s.optimal()) continue;
-      const double t = med(s, key);
-      if (!(t > 0)) continue;
+      const double iterations = jnum(s.rep, "iterations");
+      double t = med(s, key);
+      if (per_iteration) t /= iterations;
+      if (!(t > 0) || !std::isfinite(t)) continue;
       x.push_back(std::log(row.rules));
       y.push_back(std::log(t));
-      if (f.points == 0) f.r_lo = row.rules;
+      if (f.points == 0) {
+        f.r_lo = row.rules;
+        f.it_lo = iterations;
+      }
       f.r_hi = row.rules;
+      f.it_hi = iterations;
       ++f.points;
     }
   }
@@ -380,13 +390,17 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       }
     }
     os << "3. Slope of log t against log r over r in [64, 4096] <= 1.1 (least squares, optimal runs of the synthetic "
-          "family):\n\n| solver | points | r range | slope, end to end | slope, solve only | target |\n|---|---|---|---|---|---|\n";
+          "family; the last two columns split the solve into the cost of one iteration and the iteration count, "
+          "for the solvers that report it):\n\n| solver | points | r range | slope, end to end | slope, solve only | "
+          "slope, solve per iteration | iterations | target |\n|---|---|---|---|---|---|---|---|\n";
     for (const auto& solver : solver_order(opt)) {
       const Fit fe = fit_slope(rows, solver, "t_total");
       const Fit fs = fit_slope(rows, solver, "t_solve");
+      const Fit fi = fit_slope(rows, solver, "t_solve", true);
       os << "| " << solver << " | " << fe.points << " | "
          << (fe.points ? std::to_string(fe.r_lo) + "-" + std::to_string(fe.r_hi) : "") << " | " << g(fe.slope, 3) << " | "
-         << g(fs.slope, 3) << " | "
+         << g(fs.slope, 3) << " | " << (fi.points >= 2 ? g(fi.slope, 3) : std::string()) << " | "
+         << (fi.points >= 2 ? g(fi.it_lo, 4) + " -> " + g(fi.it_hi, 4) : std::string()) << " | "
          << (fe.points < 2 ? "n/a (fewer than 2 points)" : fe.slope <= 1.1 ? "met" : "not met") << " |\n";
     }
     os << "\n";
