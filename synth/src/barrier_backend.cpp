@@ -617,13 +617,13 @@ class Barrier {
         const IBlock& b = ip_.blocks[k];
         BlockWork& w = work_[k];
         // dX_a dZ_a Z⁻¹, kept in C for the dX below (computed once per iteration).
-        w.T.noalias() = w.dXa * w.dZa;
+        w.T.noalias() = affine_.dX[k] * affine_.dZ[k];
         w.C.noalias() = w.T * w.S;
         for (std::size_t a = 0; a < b.vars.size(); ++a) rhs(b.vars[a]) += trace_product(b.F[a], w.C);
       }
       for (int j = 0; j < ip_.nv; ++j) {
-        if (std::isfinite(ip_.lower(j))) rhs(j) -= dwla_(j) * dxa_(j) / (x_(j) - ip_.lower(j));
-        if (std::isfinite(ip_.upper(j))) rhs(j) -= dwua_(j) * dxa_(j) / (ip_.upper(j) - x_(j));
+        if (std::isfinite(ip_.lower(j))) rhs(j) -= affine_.dwl(j) * affine_.dx(j) / (x_(j) - ip_.lower(j));
+        if (std::isfinite(ip_.upper(j))) rhs(j) -= affine_.dwu(j) * affine_.dx(j) / (ip_.upper(j) - x_(j));
       }
     }
     dx_ = solve(rhs);
@@ -652,12 +652,12 @@ class Barrier {
       if (std::isfinite(ip_.lower(j))) {
         const double z = x_(j) - ip_.lower(j);
         const double dz = dx_(j);
-        dwl_(j) = sigma_mu / z - wl_(j) - wl_(j) * dz / z - (corrector ? dwla_(j) * dxa_(j) / z : 0.0);
+        dwl_(j) = sigma_mu / z - wl_(j) - wl_(j) * dz / z - (corrector ? affine_.dwl(j) * affine_.dx(j) / z : 0.0);
       }
       if (std::isfinite(ip_.upper(j))) {
         const double z = ip_.upper(j) - x_(j);
         const double dz = -dx_(j);
-        dwu_(j) = sigma_mu / z - wu_(j) - wu_(j) * dz / z - (corrector ? -dwua_(j) * dxa_(j) / z : 0.0);
+        dwu_(j) = sigma_mu / z - wu_(j) - wu_(j) * dz / z - (corrector ? -affine_.dwu(j) * affine_.dx(j) / z : 0.0);
       }
     }
     return dX_finite();
@@ -767,35 +767,18 @@ class Barrier {
     }
   }
 
+  /// Keeps the current direction as the affine (predictor) one, which the corrector reads.
+  void store_affine() { save_direction(affine_); }
   /// Saves the current direction (keep_direction) and puts it back (restore_direction).
-  void keep_direction() {
-    for (BlockWork& w : work_) {
-      w.dXk = w.dX;
-      w.dZk = w.dZ;
-    }
-    dxk_ = dx_;
-    dwlk_ = dwl_;
-    dwuk_ = dwu_;
-  }
+  void keep_direction() { save_direction(kept_); }
   void restore_direction() {
-    for (BlockWork& w : work_) {
-      w.dX = w.dXk;
-      w.dZ = w.dZk;
+    for (std::size_t k = 0; k < work_.size(); ++k) {
+      work_[k].dX = kept_.dX[k];
+      work_[k].dZ = kept_.dZ[k];
     }
-    dx_ = dxk_;
-    dwl_ = dwlk_;
-    dwu_ = dwuk_;
-  }
-
-  /// Keeps the current direction as the affine (predictor) one.
-  void store_affine() {
-    for (BlockWork& w : work_) {
-      w.dXa = w.dX;
-      w.dZa = w.dZ;
-    }
-    dxa_ = dx_;
-    dwla_ = dwl_;
-    dwua_ = dwu_;
+    dx_ = kept_.dx;
+    dwl_ = kept_.dwl;
+    dwu_ = kept_.dwu;
   }
 
   /// Largest steps keeping Z ≻ 0 (primal) and X ≻ 0, w > 0 (dual), each capped at `cap` (the
@@ -901,13 +884,26 @@ class Barrier {
     Mat S;                ///< Z⁻¹
     Mat X;
     Mat dX;
-    Mat dXa;
-    Mat dZa;
-    Mat dXk;              ///< keep_direction
-    Mat dZk;
     Mat T;
     Mat C;                ///< corrector term dX_a dZ_a Z⁻¹ of the current iteration
   };
+  /// A copy of the primal–dual search direction: dx, dw_l, dw_u and each block's dX, dZ.
+  struct Direction {
+    Vec dx, dwl, dwu;
+    std::vector<Mat> dX, dZ;
+  };
+  void save_direction(Direction& d) const {
+    d.dX.resize(work_.size());
+    d.dZ.resize(work_.size());
+    for (std::size_t k = 0; k < work_.size(); ++k) {
+      d.dX[k] = work_[k].dX;
+      d.dZ[k] = work_[k].dZ;
+    }
+    d.dx = dx_;
+    d.dwl = dwl_;
+    d.dwu = dwu_;
+  }
+
   /// Largest step along dx_ that keeps every move within kMaxMove·(1 + ‖x‖∞).
   double max_move(const std::vector<int>& vars) const {
     double xmax = 0.0, dmax = 0.0;
@@ -1150,8 +1146,9 @@ class Barrier {
   Vec dx_;  ///< current direction
   bool regularized_ = false;
   Vec p_;
-  Vec wl_, wu_, dwl_, dwu_, dwla_, dwua_, dxa_;
-  Vec dxk_, dwlk_, dwuk_;
+  Vec wl_, wu_, dwl_, dwu_;
+  Direction affine_;  ///< store_affine: the predictor direction of this iteration
+  Direction kept_;    ///< keep_direction
   Eigen::LLT<Mat> xllt_;
   std::vector<int> primal_order_, dual_order_;   ///< max_steps: block order
   std::vector<double> primal_last_, dual_last_;  ///< max_steps: last step limit per block
@@ -1344,8 +1341,9 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
   constexpr int kStallIterations = 15;
   constexpr int kCertifyAttempts = 3;  // each costs one assembly and factorisation
   // The residual term counts one variable at full weight, a pessimistic estimate of
-  // rᵀ(x − x*): it may exceed the tolerance by this factor (the false optimum it guards
-  // against was 1e5 above it; the problem-set lipschitz problem stalls 30 above).
+  // rᵀ(x − x*): it may exceed the tolerance by this factor (measured with the earlier
+  // ‖r‖∞·‖x‖∞ term: the false optimum it guards against was 1e5 above it, the problem-set
+  // lipschitz problem stalled 30 above).
   constexpr double kResidualSlack = 100.0;
   double best_gap = kInf, best_res = kInf;
   int since_best = 0, certify_attempts = 0;
