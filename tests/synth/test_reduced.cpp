@@ -219,7 +219,13 @@ TEST_CASE("reduced: optimum = full optimum with unbounded gains, gains recovered
   else if (!(rho_max < 0.5 * ds.epsilon))
     WARN("structured: recovered gains " << gain << ", rounding bound " << rho_max
                                         << " >= epsilon/2: the least-norm recovery did not reach its optimum");
-  CHECK(full.problem.worst_violation(xf) < 0.0);  // and P's bounds hold
+  // And P's bound blocks (after the 4 rule blocks) hold with their margin: their entries are
+  // P's, O(1e2) at most, so rounding is far below ε here.
+  for (std::size_t k = 4; k < full.problem.blocks.size(); ++k) {
+    Eigen::SelfAdjointEigenSolver<Mat> es(full.problem.blocks[k].evaluate(xf), Eigen::EigenvaluesOnly);
+    INFO("block " << full.problem.blocks[k].name);
+    CHECK(es.eigenvalues().maxCoeff() < -ds.epsilon);
+  }
 }
 
 TEST_CASE("reduced: bad input", "[unit][reduced][badinput]") {
