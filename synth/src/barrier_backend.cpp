@@ -34,7 +34,8 @@
 // Phase 1 (B&V §11.4.1), with the chosen algorithm, finds a strictly feasible start: minimise s
 // subject to M_k(x) − sI ⪯ −εI, from x0 (settings.x0 or 0, pushed inside the bounds) and
 // s0 = max_k λ_max(M_k(x0)) + ε + max(1, 0.1|·|). It stops as soon as s < 0. Its optimum obeys
-// s* >= s − gap (m₁/t for primal; the gap bound Σ tr(XZ) + residual term for primal–dual);
+// s* >= s − gap (m₁/t for primal; for primal–dual the gap Σ tr(X'Z) of an exactly dual-feasible
+// correction X' of X, Barrier::certified_gap — its gap estimate only decides when to compute it);
 // when that lower bound is > 0, or phase 1 has converged with s >= 0, no point has
 // margin ε: Infeasible, with s* in the message, and worst_lambda_max (>= s* − ε) at the
 // returned least-infeasible x.
@@ -1370,7 +1371,18 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       std::fprintf(stderr, "barrier %s (primal-dual): c'x = %.10e  gap = %.3e  |r|_inf = %.3e  bound = %.3e  steps = %d\n",
                    phase, obj, gap, r.lpNorm<Eigen::Infinity>(), bound, run.iterations);
     if (after_center) {
+      // A claim from the gap (phase 1: "no strictly feasible point") needs a true bound, and
+      // `bound` is one only when r = 0: its residual term assumes x* near x, which fails far from
+      // the optimum. Measured: a least-norm gain problem, feasible with ‖W‖ ~ 1e3, was declared
+      // infeasible after one iteration from x = 0 (s − bound = 22.9 > 0). So a claim is made
+      // only if it survives the gap of an exactly dual-feasible correction (certified_gap).
       std::string msg = after_center(bar.x(), bound);
+      if (!msg.empty()) {
+        const double cert = bar.certified_gap();
+        if (run.settings.verbose)
+          std::fprintf(stderr, "barrier %s (primal-dual):   claim from the gap estimate; certified gap = %.3e\n", phase, cert);
+        msg = std::isfinite(cert) ? after_center(bar.x(), cert) : std::string();
+      }
       if (!msg.empty()) {
         rep.outcome = PathOutcome::Infeasible;
         rep.detail = std::move(msg);
@@ -1575,15 +1587,22 @@ class BarrierBackend final : public Backend {
       }
       double s_lower = -kInf;
       auto stop = [&](const Vec& z) { return z(nv) < 0.0; };
+      // s* >= s − gap when gap is a true bound. The primal–dual path calls this first with its
+      // gap estimate and, when that would make a claim, again with a certified gap; so only the
+      // call that returns a claim sets s_lower (no maximum over estimates).
       auto infeasible = [&](const Vec& z, double gap) -> std::string {
         const double s = z(nv);
-        s_lower = std::max(s_lower, s - gap);
-        if (s_lower > 0.0)
+        const double lower = s - gap;
+        if (lower > 0.0) {
+          s_lower = lower;
           return "phase 1: no point satisfies every block with margin ε; optimum s* in [" +
                  fmt(s_lower) + ", " + fmt(s) + "] > 0 (s* = min over x of max_k λ_max(M_k) + ε)";
-        if (s >= 0.0 && gap <= settings.tolerance * std::max(1.0, std::abs(s)))
+        }
+        if (s >= 0.0 && gap <= settings.tolerance * std::max(1.0, std::abs(s))) {
+          s_lower = lower;
           return "phase 1: converged to s* = " + fmt(s) + " (lower bound " + fmt(s_lower) +
                  "): no strictly feasible point with margin ε";
+        }
         return {};
       };
       const PathReport rep = follow(bar1, ip1, run, stop, infeasible, "phase 1");
