@@ -132,13 +132,25 @@ Mat min_norm_gain(const Mat& Q, const Mat& C, double eps, const Mat& W0) {
   for (int a = 0; a < n; ++a)
     for (int j = 0; j < p; ++j) norm.coefs.push_back(Coef{w[a * p + j], n + j, a, -1.0});
   pb.blocks = {rule, norm};
+  // Started at W = 0 (the barrier's phase 1 finds a feasible point), and from the Finsler gain
+  // only if that fails: from the Finsler gain (~1e9 on a structured problem) the solve is badly
+  // scaled and stalled on 3 of 4 rules, returning gains near the Finsler ones; from 0 the same
+  // rules reach κ = 380–540.
   SolverSettings s;
-  s.x0 = Vec::Zero(pb.num_vars());
-  for (int a = 0; a < n; ++a)
-    for (int j = 0; j < p; ++j) s.x0(w[a * p + j]) = W0(a, j);
-  s.x0(kappa) = 2.0 * W0.norm() + 1.0;
   s.time_limit_s = 60.0;
-  const SolveResult r = make_backend("barrier")->solve(pb, s);
+  SolveResult r = make_backend("barrier")->solve(pb, s);
+  if (r.status != SolveStatus::Optimal) {
+    s.x0 = Vec::Zero(pb.num_vars());
+    for (int a = 0; a < n; ++a)
+      for (int j = 0; j < p; ++j) s.x0(w[a * p + j]) = W0(a, j);
+    s.x0(kappa) = 2.0 * W0.norm() + 1.0;
+    SolveResult from_finsler = make_backend("barrier")->solve(pb, s);
+    auto usable = [&](const SolveResult& q) {
+      return (q.status == SolveStatus::Optimal || q.status == SolveStatus::Feasible) && q.x.size() == pb.num_vars();
+    };
+    // The smaller κ of the usable results.
+    if (usable(from_finsler) && (!usable(r) || from_finsler.objective < r.objective)) r = std::move(from_finsler);
+  }
   if ((r.status != SolveStatus::Optimal && r.status != SolveStatus::Feasible) || r.x.size() != pb.num_vars())
     return Mat();
   Mat W(n, p);
@@ -325,7 +337,7 @@ std::vector<Mat> recover_reduced_gains(const TSModel& model, const DesignSetting
     // The Finsler direction W ∝ Cᵀ can need a far larger gain than the best W (2.6e9 against
     // ‖W‖ <= 1e3 on a structured problem), so the gain is then minimised over all W_i with the
     // block kept: min κ s.t. Q_i − He(W_i C) ⪯ −εI, ‖W_i‖ <= κ — a (np + 1)-variable problem
-    // solved by the barrier backend, started from the Finsler gain. Its result is kept only if
+    // solved by the barrier backend (from W = 0; from the Finsler gain if that fails). Its result is kept only if
     // the full block holds; otherwise the Finsler gain (when it holds) is returned.
     const Mat best = min_norm_gain(Q - eps * Mat::Identity(size, size), model.C, eps, finsler);
     if (best.size() != 0) {

@@ -208,17 +208,10 @@ TEST_CASE("reduced: optimum = full optimum with unbounded gains, gains recovered
               "(rounding bound %.2g)\n",
               to_string(c.condition), gain, worst, rho_max);
   CHECK(worst_excess < 0.0);  // λ_max < −ε + rho for every block
-  // And the margin is resolved (λ_max < −ε/2 is then proved). Known defect, not fixed (issue 5
-  // note of 2026-12-13): for structured, the least-norm recovery (min_norm_gain's barrier solve,
-  // started from the Finsler gain) stalls on 3 of the 4 rules of this model, so Finsler's gains of
-  // ~4e9 come back and rho ~ 5e-4 >> ε: the margin cannot be told from rounding. Before, this
-  // test checked λ_max < −ε without rho, which held or failed with the rounding of the build.
-  // solve_design's reduced path accepts a back-off only when the margin stands above such a
-  // rounding estimate (design.hpp); test_design_reduced.cpp does not cover structured.
-  if (c.condition != Condition::Structured) CHECK(rho_max < 0.5 * ds.epsilon);
-  else if (!(rho_max < 0.5 * ds.epsilon))
-    WARN("structured: recovered gains " << gain << ", rounding bound " << rho_max
-                                        << " >= epsilon/2: the least-norm recovery did not reach its optimum");
+  // And the margin is resolved: λ_max < −ε/2 is then proved. (Until 2026-12-13 the structured
+  // case failed this: min_norm_gain started from Finsler's gain of ~1e9 stalled on 3 of the 4
+  // rules and returned gains of 4e9, rho ~ 5e-4 >> ε; started from W = 0 the gains are ~600.)
+  CHECK(rho_max < 0.5 * ds.epsilon);
   // And P's bound blocks (after the 4 rule blocks) hold with their margin: their entries are
   // P's, O(1e2) at most, so rounding is far below ε here.
   for (std::size_t k = 4; k < full.problem.blocks.size(); ++k) {

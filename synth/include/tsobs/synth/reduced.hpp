@@ -47,8 +47,8 @@ Formulation build_reduced_formulation(const TSModel& model, const DesignSettings
 /// relative 1e-3 so that rounding does not put the block back on its boundary); then, because
 /// that direction can need a far larger gain than necessary, the gain of least norm,
 /// min ‖W_i‖ s.t. the block holds — a small LMI problem per rule solved by the barrier backend
-/// from the Finsler gain (kept only if the block holds). gamma_or_beta2 is γ for lipschitz, β²
-/// for structured, ignored for nominal; alpha is the decay rate in the blocks. At the reduced
+/// from W = 0, or from the Finsler gain if that fails (kept only if the block holds).
+/// gamma_or_beta2 is γ for lipschitz, β² for structured, ignored for nominal; alpha is the decay rate in the blocks. At the reduced
 /// optimum itself a block sits on its margin and the gain is unbounded: back the scalar off
 /// (γ(1 + δ), β²(1 − δ)) to get a finite gain, growing like 1/δ.
 /// For Objective::Feasible the gains target the margin ε itself, not the optimised t.
