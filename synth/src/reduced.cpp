@@ -94,15 +94,16 @@ Mat dense_symmetric(const std::vector<Coef>& coefs, int var, int size) {
   return F;
 }
 
-/// min κ s.t. Q − He(W C) ⪯ −εI and [κI, W; Wᵀ, κI] ⪰ 0 over W (n × p) and κ, by the barrier
-/// backend from W0. Returns W when the solve ends at a point where the block holds with margin
-/// ε (Optimal or Feasible), an empty matrix otherwise.
-Mat min_norm_gain(const Mat& Q, const Mat& C, double eps, const Mat& W0) {
+/// min κ s.t. Q − He(W C) ⪯ −margin·I and [κI, W; Wᵀ, κI] ⪰ 0 over W (n × p) and κ, by the
+/// barrier backend (see below for the start). Returns W when the solve ends at a point where the
+/// block holds with margin ε (Optimal or Feasible), an empty matrix otherwise.
+/// The solve asks the block for `margin` (>= eps); the returned W is checked against eps.
+Mat min_norm_gain_at(const Mat& Q, const Mat& C, double eps, double margin, const Mat& W0) {
   const int size = static_cast<int>(Q.rows());
   const int n = static_cast<int>(C.cols());
   const int p = static_cast<int>(C.rows());
   Problem pb;
-  pb.epsilon = eps;
+  pb.epsilon = margin;
   std::vector<int> w(n * p);
   for (int a = 0; a < n; ++a)
     for (int j = 0; j < p; ++j) w[a * p + j] = pb.add_var("W(" + std::to_string(a + 1) + "," + std::to_string(j + 1) + ")");
@@ -160,6 +161,17 @@ Mat min_norm_gain(const Mat& Q, const Mat& C, double eps, const Mat& W0) {
   full.topLeftCorner(n, n) -= W * C + C.transpose() * W.transpose();
   Eigen::LLT<Mat> check(-full - eps * Mat::Identity(size, size));
   return check.info() == Eigen::Success ? W : Mat();
+}
+
+/// min_norm_gain_at with margin 2ε first, then ε: the least-norm gain puts the block on the
+/// margin it is asked for, and solve_design accepts a recovery only when its margin also clears
+/// the rounding bound 100 (size + 2)·eps·‖M‖_F, which is ~ε at the FJRM gains (1.02e-6 against a
+/// margin of exactly 1.002e-6 when asked for ε; with 2ε the FJRM reduced design verifies at
+/// back-off 1e-4). Where 2ε is out of reach (structured, whose back-off relaxes only range(E)),
+/// ε.
+Mat min_norm_gain(const Mat& Q, const Mat& C, double eps, const Mat& W0) {
+  Mat W = min_norm_gain_at(Q, C, eps, 2.0 * eps, W0);
+  return W.size() != 0 ? W : min_norm_gain_at(Q, C, eps, eps, W0);
 }
 
 }  // namespace
