@@ -139,6 +139,54 @@ struct Entry {
   double value;
 };
 
+/// One term e_s g_sᵀ + g_s e_sᵀ of a coefficient matrix (IBlock::cover); g_s sparse.
+struct CoverTerm {
+  int s;
+  std::vector<std::pair<int, double>> g;  ///< (index, value)
+};
+
+/// F (lower entries, symmetric) as Σ_s (e_s g_sᵀ + g_s e_sᵀ) over a greedy cover of its entries
+/// (every entry (r, c) has r or c among the s; a diagonal entry v at (s, s) is v/2 in g_s), or
+/// empty when 3·(terms) >= n: then H = L⁻¹ F R costs fewer operations as a dense product (n³)
+/// than as the terms' 3n² each. The coefficients of P in a lipschitz rule block have 2 terms and
+/// those of W one (F_W = −(e_a c_bᵀ + c_b e_aᵀ)), γ's identity block needs n/2: dense.
+std::vector<CoverTerm> low_rank_form(const std::vector<Entry>& F, int n) {
+  std::vector<CoverTerm> out;
+  std::vector<char> covered(F.size(), 0);
+  std::vector<int> count(n);
+  std::vector<char> chosen(n, 0);
+  std::size_t left = F.size();
+  while (left > 0) {
+    std::fill(count.begin(), count.end(), 0);
+    for (std::size_t e = 0; e < F.size(); ++e) {
+      if (covered[e]) continue;
+      ++count[F[e].row];
+      if (F[e].col != F[e].row) ++count[F[e].col];
+    }
+    const int s = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
+    chosen[s] = 1;
+    out.push_back({s, {}});
+    if (3 * static_cast<int>(out.size()) >= n) return {};
+    for (std::size_t e = 0; e < F.size(); ++e)
+      if (!covered[e] && (F[e].row == s || F[e].col == s)) {
+        covered[e] = 1;
+        --left;
+      }
+  }
+  std::vector<int> term_of(n, -1);
+  for (std::size_t t = 0; t < out.size(); ++t) term_of[out[t].s] = static_cast<int>(t);
+  for (const Entry& e : F) {
+    if (e.row == e.col) {
+      out[term_of[e.row]].g.push_back({e.row, 0.5 * e.value});
+    } else if (chosen[e.row]) {
+      out[term_of[e.row]].g.push_back({e.col, e.value});
+    } else {
+      out[term_of[e.col]].g.push_back({e.row, e.value});
+    }
+  }
+  return out;
+}
+
 /// A block in internal variables: Z(x) = Z0 − Σ_a x_{vars[a]} F_a (lower triangles).
 struct IBlock {
   int size = 0;
@@ -146,6 +194,10 @@ struct IBlock {
   Mat Z0;                       ///< −F_0 − εI − Σ_{excluded j} x_j F_j, lower triangle
   std::vector<int> vars;        ///< internal variable indices, ascending
   std::vector<std::vector<Entry>> F;  ///< per local variable: M-coefficients, row >= col
+  /// Per local variable, F written as Σ_s (e_s g_sᵀ + g_s e_sᵀ) over a few pivot indices s (a
+  /// cover of its entries), or empty when that form would cost more than the dense one
+  /// (gram_kernel, low_rank_form).
+  std::vector<std::vector<CoverTerm>> cover;
 };
 
 struct IProblem {
@@ -207,6 +259,8 @@ IProblem build_internal(const Problem& pb, const std::vector<int>& to_internal, 
     }
     if (with_s)
       for (int i = 0; i < b.size; ++i) ib.F[local[s_var]].push_back({i, i, -1.0});
+    ib.cover.resize(ib.F.size());
+    for (std::size_t a = 0; a < ib.F.size(); ++a) ib.cover[a] = low_rank_form(ib.F[a], b.size);
     for (int v : ib.vars) local[v] = -1;
     if (!ib.vars.empty()) {
       ip.barrier_parameter += b.size;
@@ -425,7 +479,7 @@ class Barrier {
         for (int q = 0; q <= a; ++q) pos.push_back(sys_.position(b.vars[a], b.vars[q]));
     }
     g_buf_.resize(scratch);
-    gt_buf_.resize(scratch);
+    gt_buf_.resize(2 * scratch);  // gram_kernel keeps K and L⁻¹K side by side
     diag_pos_.resize(ip.nv);
     for (int j = 0; j < ip.nv; ++j) diag_pos_[j] = sys_.position(j, j);
     for (int a = 0; a < max_vars; ++a) identity_cols_.push_back(a);
@@ -493,6 +547,7 @@ class Barrier {
   /// Factorises the Newton matrix, adding a growing multiple of I when it is singular (a
   /// direction the blocks do not see, e.g. an unbounded variable). False if that fails too.
   bool factorize() {
+    ++factor_generation_;
     regularized_ = false;
     if (sys_.factorize()) return true;
     regularized_ = true;
@@ -509,6 +564,8 @@ class Barrier {
   Vec solve(const Vec& b) { return sys_.solve(b); }
   /// The last factorize() needed a multiple of I (a direction no block or bound sees).
   bool regularized() const { return regularized_; }
+  /// Counts factorize() calls: tells whether the factor is still the one a caller made.
+  long factor_generation() const { return factor_generation_; }
 
   /// One damped Newton step at parameter t.
   StepOutcome newton_step(double t, double& lambda2, double& step) {
@@ -537,6 +594,13 @@ class Barrier {
   // Dual variables X_k ≻ 0 per block and w ≥ 0 per finite bound, with the Lagrangian
   // L = cᵀx − Σ_k tr(X_k Z_k(x)) − Σ w_l (x − l) − Σ w_u (u − x). Dual feasibility:
   // r_j = c_j + Σ_k tr(F_kj X_k) − w_l,j + w_u,j = 0; the gap cᵀx − d(X) = Σ tr(X Z) + Σ w z.
+
+  /// Sets the dual blocks (internal order), w = 0 (tests: evaluate_pd_matrix).
+  void set_dual(const std::vector<Mat>& X) {
+    for (std::size_t k = 0; k < work_.size(); ++k) work_[k].X = X[k];
+    wl_ = Vec::Zero(ip_.nv);
+    wu_ = Vec::Zero(ip_.nv);
+  }
 
   /// X = μ0·Z⁻¹, w = μ0/slack: the central-path dual point for t = 1/μ0.
   void init_dual(double mu0) {
@@ -574,10 +638,46 @@ class Barrier {
     return r;
   }
 
+  /// The per-block factors of an iteration: L⁻¹ for Z = L Lᵀ (w.llt), Z⁻¹ = L⁻ᵀ L⁻¹ from it, and
+  /// the Cholesky factor R of X for the Gram kernel (w.gram false when X has lost definiteness to
+  /// rounding: the product form is used for that block).
+  void prepare_block(std::size_t k) {
+    BlockWork& w = work_[k];
+    const int n = ip_.blocks[k].size;
+    w.Li.setIdentity(n, n);
+    w.llt.matrixL().solveInPlace(w.Li);
+    w.S.noalias() = w.Li.transpose() * w.Li;
+    xllt_.compute(w.X);
+    w.gram = xllt_.info() == Eigen::Success;
+    if (w.gram) {
+      w.R = xllt_.matrixL();
+      w.Rt = w.R.transpose();
+    }
+  }
+
+  /// The first Newton matrix of a path without assembling it: right after init_dual(μ0)
+  /// (X = μ0 Z⁻¹, w = μ0/slack) B is exactly μ0 times the barrier Hessian H at t = 0, and p is
+  /// that barrier's gradient — both of which derivatives(0) + factorize() (initial_t) have just
+  /// formed and factorised. So the factor of H is kept and pd_direction divides by μ0; this
+  /// saves one assembly per phase (2 of ~27 on the FJRM row). Call only when that factorisation
+  /// succeeded unregularised and nothing has been factorised since (factor_generation).
+  void reuse_barrier_matrix(double mu0) {
+    for (std::size_t k = 0; k < ip_.blocks.size(); ++k) prepare_block(k);
+    p_ = g_;
+    matrix_scale_ = mu0;
+  }
+
   /// Assembles B_ij = Σ_k tr(F_ki X_k F_kj Z_k⁻¹) + Σ w/slack (sparse, same pattern as the
   /// barrier Hessian: X replaces Z⁻¹/t) and the barrier gradient p_j = Σ_k tr(Z_k⁻¹ F_kj) + bound
   /// terms; factorises B. False when it is not positive definite even regularised.
   bool pd_matrix() {
+    assemble_pd_matrix();
+    return factorize();
+  }
+
+  /// pd_matrix without the factorisation (tests: evaluate_pd_matrix).
+  void assemble_pd_matrix() {
+    matrix_scale_ = 1.0;
     p_ = Vec::Zero(ip_.nv);
     double* vals = sys_.values();
     std::fill(vals, vals + sys_.nnz(), 0.0);
@@ -585,9 +685,11 @@ class Barrier {
       const IBlock& b = ip_.blocks[k];
       BlockWork& w = work_[k];
       const int v = static_cast<int>(b.vars.size());
-      w.S.setIdentity(b.size, b.size);
-      w.llt.solveInPlace(w.S);
-      pd_kernel(k, v, w.X, w.S);
+      prepare_block(k);
+      if (w.gram)
+        gram_kernel(k, v, w);
+      else
+        pd_kernel(k, v, w.X, w.S);  // X lost definiteness to rounding: the product form
       for (int a = 0; a < v; ++a) p_(b.vars[a]) += tr_(a);
       std::size_t idx = 0;
       for (int a = 0; a < v; ++a)
@@ -605,7 +707,6 @@ class Barrier {
         vals[diag_pos_[j]] += wu_(j) / z;
       }
     }
-    return factorize();
   }
 
   /// Direction for the target σμ: B dx = −c − σμ p (+ h, the Mehrotra second-order term from the
@@ -628,7 +729,14 @@ class Barrier {
       }
     }
     dx_ = solve(rhs);
+    if (matrix_scale_ != 1.0) dx_ /= matrix_scale_;  // reuse_barrier_matrix: the factor is of B/μ0
     if (!dx_.allFinite()) return false;
+    direction_from_dx(sigma_mu, corrector);
+    return dX_finite();
+  }
+
+  /// dZ = −Σ dx F, dX and dw of pd_direction from the current dx_.
+  void direction_from_dx(double sigma_mu, bool corrector) {
     for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
       const IBlock& b = ip_.blocks[k];
       BlockWork& w = work_[k];
@@ -641,8 +749,18 @@ class Barrier {
           if (e.row != e.col) w.dZ(e.col, e.row) -= d * e.value;
         }
       }
-      w.T.noalias() = w.X * w.dZ;
-      w.dX.noalias() = w.T * w.S;
+      if (w.gram) {
+        // X dZ Z⁻¹ = R (L⁻¹ dZ R)ᵀ L⁻¹, from the factors B was formed with: B dx = rhs is then
+        // the dual feasibility Σ tr(F dX) = −r up to rounding relative to those factors (with
+        // X·dZ·Z⁻¹ formed as products the two disagreed by the u/μ of gram_kernel).
+        w.T.noalias() = w.dZ * w.R;
+        w.C2.noalias() = w.Li * w.T;
+        w.T.noalias() = w.R * w.C2.transpose();
+        w.dX.noalias() = w.T * w.Li;
+      } else {
+        w.T.noalias() = w.X * w.dZ;
+        w.dX.noalias() = w.T * w.S;
+      }
       if (corrector) w.dX += w.C;
       w.T = 0.5 * (w.dX + w.dX.transpose());  // sym(·) into T: dX must not alias its transpose
       w.dX = sigma_mu * w.S - w.X - w.T;
@@ -661,7 +779,6 @@ class Barrier {
         dwu_(j) = sigma_mu / z - wu_(j) - wu_(j) * dz / z - (corrector ? -affine_.dwu(j) * affine_.dx(j) / z : 0.0);
       }
     }
-    return dX_finite();
   }
 
   /// The primal–dual iterate, to return to the best one when the run stalls.
@@ -887,6 +1004,11 @@ class Barrier {
     Mat dX;
     Mat T;
     Mat C;                ///< corrector term dX_a dZ_a Z⁻¹ of the current iteration
+    Mat C2;               ///< scratch of the Gram-form X dZ Z⁻¹
+    Mat R;                ///< Cholesky factor of X (pd_matrix)
+    Mat Rt;               ///< Rᵀ (its columns are R's rows, contiguous)
+    Mat Li;               ///< L⁻¹ for Z = L Lᵀ (pd_matrix)
+    bool gram = false;    ///< the Newton matrix was formed by gram_kernel
   };
   /// A copy of the primal–dual search direction: dx, dw_l, dw_u and each block's dX, dZ.
   struct Direction {
@@ -988,6 +1110,82 @@ class Barrier {
     h_.triangularView<Eigen::Lower>() = Y.transpose() * GT;  // half the GEMM
   }
 
+
+  /// Gram form of the PD kernel for the Newton matrix: with Z = L Lᵀ and X = R Rᵀ (w.Li = L⁻¹,
+  /// w.R = R), tr(F_i X F_j Z⁻¹) = ⟨H_i, H_j⟩ for H_i = L⁻¹ F_i R, so h_ = HᵀH (half a GEMM)
+  /// and tr_(i) = tr(F_i Z⁻¹). Why not pd_kernel's [vec(X F_i)ᵀ vec(F_j Z⁻¹)]: near the optimum
+  /// Z⁻¹ has entries ~1/μ, and that product sums terms of that size to get the O(1) part of B —
+  /// absolute error u/μ, the same order as B's small eigenvalues. As a Gram matrix B is formed
+  /// from factors whose rounding is relative to |L⁻¹||F_i||R|, positive semidefinite by
+  /// construction. Measured on the lipschitz family: r = 256 took 66 iterations with the product
+  /// form and 29 with this one (128: 29 → 25, 512: 38 → 29, 2048: a stall at 82 → optimal at
+  /// 43), same optimum; pd_direction forms X dZ Z⁻¹ from the same factors (see there).
+  void gram_kernel(std::size_t k, int count, const BlockWork& w) {
+    const IBlock& b = ip_.blocks[k];
+    const int n = b.size;
+    Eigen::Map<Mat> H(g_buf_.data(), static_cast<Eigen::Index>(n) * n, count);
+    // Variables without a low-rank form: K_i = F_i R as consecutive n × n blocks of one
+    // n × (n·dense) matrix (column-major), so that L⁻¹ K is a single GEMM.
+    dense_vars_.clear();
+    u_.resize(n);
+    v_.resize(n);
+    tr_.resize(count);
+    for (int i = 0; i < count; ++i) {
+      tr_(i) = trace_product(b.F[i], w.S);
+      const auto& cover = b.cover[i];
+      if (cover.empty()) {
+        auto Ki = Eigen::Map<Mat>(gt_buf_.data(), n, static_cast<Eigen::Index>(n) * count)
+                      .middleCols(static_cast<Eigen::Index>(dense_vars_.size()) * n, n);
+        Ki.setZero();
+        for (const Entry& e : b.F[i]) {
+          Ki.row(e.row) += e.value * w.Rt.col(e.col).transpose();
+          if (e.row != e.col) Ki.row(e.col) += e.value * w.Rt.col(e.row).transpose();
+        }
+        dense_vars_.push_back(i);
+        continue;
+      }
+      // L⁻¹ F R = Σ_s (L⁻¹ e_s)(Rᵀ g_s)ᵀ + (L⁻¹ g_s)(e_sᵀ R): two outer products per term,
+      // as plain loops over contiguous columns (Li, Rᵀ column-major; Eigen's expression
+      // overhead at n = 6–12 cost more than the arithmetic).
+      double* h = H.col(i).data();
+      std::fill(h, h + static_cast<std::size_t>(n) * n, 0.0);
+      double* u = u_.data();
+      double* v = v_.data();
+      const double* li = w.Li.data();
+      const double* rt = w.Rt.data();
+      for (const CoverTerm& t : cover) {
+        std::fill(u, u + n, 0.0);
+        std::fill(v, v + n, 0.0);
+        for (const auto& [j, value] : t.g) {
+          const double* lj = li + static_cast<std::size_t>(j) * n;  // column j of L⁻¹
+          const double* rj = rt + static_cast<std::size_t>(j) * n;  // row j of R
+          for (int q = 0; q < n; ++q) {
+            u[q] += value * lj[q];
+            v[q] += value * rj[q];
+          }
+        }
+        const double* ls = li + static_cast<std::size_t>(t.s) * n;
+        const double* rs = rt + static_cast<std::size_t>(t.s) * n;
+        for (int c = 0; c < n; ++c) {
+          const double a = v[c], bb = rs[c];
+          double* hc = h + static_cast<std::size_t>(c) * n;
+          for (int q = 0; q < n; ++q) hc[q] += a * ls[q] + bb * u[q];
+        }
+      }
+    }
+    if (!dense_vars_.empty()) {
+      // An explicit L⁻¹ and a GEMM, not a triangular solve: Eigen's TRSM at n = 8–12 took a
+      // quarter of the FJRM solve.
+      const Eigen::Index cols = static_cast<Eigen::Index>(n) * static_cast<Eigen::Index>(dense_vars_.size());
+      Eigen::Map<Mat> K(gt_buf_.data(), n, cols);
+      Eigen::Map<Mat> LK(gt_buf_.data() + static_cast<std::size_t>(n) * cols, n, cols);
+      LK.noalias() = w.Li * K;
+      for (std::size_t d = 0; d < dense_vars_.size(); ++d)
+        Eigen::Map<Mat>(H.col(dense_vars_[d]).data(), n, n) = LK.middleCols(static_cast<Eigen::Index>(d) * n, n);
+    }
+    h_.resize(count, count);
+    h_.triangularView<Eigen::Lower>() = H.transpose() * H;
+  }
 
   bool refresh_block(std::size_t k) {
     const IBlock& b = ip_.blocks[k];
@@ -1140,12 +1338,16 @@ class Barrier {
   std::vector<int> all_blocks_;
   Eigen::LLT<Mat> trial_llt_;
   Mat S_;
+  Vec u_, v_;                    ///< gram_kernel scratch
+  std::vector<int> dense_vars_;  ///< gram_kernel: the variables without a low-rank form
   Mat h_;
   Vec tr_;
   Vec x_;
   Vec g_;
   Vec dx_;  ///< current direction
   bool regularized_ = false;
+  long factor_generation_ = 0;
+  double matrix_scale_ = 1.0;  ///< the factorised matrix is B / matrix_scale_ (reuse_barrier_matrix)
   Vec p_;
   Vec wl_, wu_, dwl_, dwu_;
   Direction affine_;  ///< store_affine: the predictor direction of this iteration
@@ -1222,9 +1424,11 @@ std::string fmt(double v) {
 /// Initial t (B&V §11.3.1): minimises ‖t c + ∇φ(x)‖ in the H⁻¹ norm, falling back to 1 (also
 /// when H is singular: the regularised H⁻¹ of a direction no block sees makes the ratio
 /// meaningless, e.g. the phase-1 line x + d·1, s + d of a block λI − A).
-double initial_t(Barrier& bar, const IProblem& ip) {
+double initial_t(Barrier& bar, const IProblem& ip, bool* factorised = nullptr) {
+  if (factorised) *factorised = false;
   bar.derivatives(0.0);
   if (!bar.factorize() || bar.regularized()) return 1.0;
+  if (factorised) *factorised = true;
   const Vec hc = bar.solve(ip.c);
   const Vec hg = bar.solve(bar.gradient());
   const double den = ip.c.dot(hc);
@@ -1334,8 +1538,13 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
                           const std::function<std::string(const Vec&, double gap)>& after_center,
                           const char* phase) {
   PathReport rep;
-  const double t0 = initial_t(bar, ip);
+  bool factorised = false;
+  const double t0 = initial_t(bar, ip, &factorised);
   bar.init_dual(1.0 / t0);
+  // The first iteration uses the factor initial_t left (reuse_barrier_matrix), unless a gap
+  // certificate (certified_gap) has factorised its own matrix since.
+  bool first = factorised;
+  const long initial_factor = bar.factor_generation();
   const double m = ip.barrier_parameter;
   const double cnorm = ip.c.norm();
   constexpr double kTau = 0.95;  // fraction of the step to the boundary (SDPA uses 0.9–0.95)
@@ -1427,7 +1636,13 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       return rep;
     }
     const double mu = gap / m;
-    if (!bar.pd_matrix() || !bar.pd_direction(0.0, false))
+    bool matrix_ok = true;
+    if (first && bar.factor_generation() == initial_factor)
+      bar.reuse_barrier_matrix(1.0 / t0);
+    else
+      matrix_ok = bar.pd_matrix();
+    first = false;
+    if (!matrix_ok || !bar.pd_direction(0.0, false))
       return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
     double ap = 0.0, ad = 0.0;
     bar.max_steps(ap, ad, 1.0 / kTau);
@@ -1751,6 +1966,32 @@ BarrierEvaluation evaluate_barrier(const Problem& problem, const Vec& x, double 
   ev.gradient = bar.gradient();
   ev.hessian = bar.dense_hessian();
   return ev;
+}
+
+Mat evaluate_pd_matrix(const Problem& problem, const Vec& x, const std::vector<Mat>& X) {
+  problem.validate();
+  if (x.size() != problem.num_vars())
+    throw std::invalid_argument("x has " + std::to_string(x.size()) + " entries, the problem has " +
+                                std::to_string(problem.num_vars()) + " variables");
+  if (X.size() != problem.blocks.size())
+    throw std::invalid_argument("X has " + std::to_string(X.size()) + " blocks, the problem has " +
+                                std::to_string(problem.blocks.size()));
+  if (problem.has_bilinear())
+    throw std::invalid_argument("barrier backend: affine problems only; use ipopt for max-alpha");
+  for (std::size_t k = 0; k < X.size(); ++k)
+    if (X[k].rows() != problem.blocks[k].size || X[k].cols() != problem.blocks[k].size)
+      throw std::invalid_argument("X[" + std::to_string(k) + "] is not " + std::to_string(problem.blocks[k].size) +
+                                  " x " + std::to_string(problem.blocks[k].size));
+  std::vector<int> to_int(problem.num_vars());
+  for (int j = 0; j < problem.num_vars(); ++j) to_int[j] = j;
+  const IProblem ip = build_internal(problem, to_int, x, false, problem.c);
+  Barrier bar(ip);
+  if (!bar.set_point(x)) throw std::invalid_argument("x is not strictly inside the blocks and bounds");
+  std::vector<Mat> Xi;
+  for (const IBlock& b : ip.blocks) Xi.push_back(X[b.original]);
+  bar.set_dual(Xi);
+  bar.assemble_pd_matrix();
+  return bar.dense_hessian();
 }
 
 std::unique_ptr<Backend> make_barrier_backend() { return std::make_unique<BarrierBackend>(); }

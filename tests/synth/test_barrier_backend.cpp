@@ -385,6 +385,77 @@ TEST_CASE("barrier: gradient and Hessian against finite differences", "[unit][ba
   CHECK_FALSE(evaluate_barrier(p, out, t).feasible);
 }
 
+TEST_CASE("barrier: primal-dual Newton matrix against the dense formula", "[unit][barrier]") {
+  // The backend forms B_ij = Σ_k tr(F_ki X_k F_kj Z_k⁻¹) as a Gram matrix of H_i = L⁻¹ F_i R
+  // (Z = L Lᵀ, X = R Rᵀ), H_i from a low-rank form of F_i when F_i has few pivot rows and as a
+  // dense product otherwise. The coefficients below cover each form: one pivot (e_a gᵀ + g e_aᵀ,
+  // a W coefficient of a lipschitz rule block), two pivots (a P coefficient), a single
+  // off-diagonal entry (a gain-bound block), a diagonal (γ I: n pivots, dense) and a random
+  // dense matrix, over two blocks sharing variables.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g;
+  auto pivot_matrix = [&](int n, const std::vector<int>& pivots) {
+    Mat F = Mat::Zero(n, n);
+    for (int s : pivots) {
+      Vec v(n);
+      for (int i = 0; i < n; ++i) v(i) = g(rng);
+      F.row(s) += v.transpose();
+      F.col(s) += v;
+    }
+    return F;
+  };
+  Problem p;
+  p.vars = {var("one pivot"), var("two pivots"), var("entry"), var("diagonal"), var("dense")};
+  const int sizes[] = {10, 6};
+  for (int k = 0; k < 2; ++k) {
+    const int n = sizes[k];
+    Block b;
+    b.name = "structured " + std::to_string(k);
+    b.size = n;
+    add_dense(b, -1, -6.0 * Mat::Identity(n, n));
+    add_dense(b, 0, pivot_matrix(n, {k + 1}));
+    add_dense(b, 1, pivot_matrix(n, {0, n - 1}));
+    Mat E = Mat::Zero(n, n);
+    E(n - 1, 2) = E(2, n - 1) = 1.5;
+    add_dense(b, 2, E);
+    if (k == 0) add_dense(b, 3, Mat::Identity(n, n));
+    add_dense(b, 4, random_symmetric(rng, n, 0.8));
+    p.blocks.push_back(b);
+  }
+  p.c = Vec::Ones(5);
+  p.epsilon = kEps;
+  Vec x(5);
+  x << 0.05, -0.04, 0.1, 0.2, -0.03;
+  std::vector<Mat> X;
+  for (const Block& b : p.blocks) {
+    Mat A(b.size, b.size);
+    for (int i = 0; i < A.size(); ++i) A.data()[i] = g(rng);
+    X.push_back(A * A.transpose() + Mat::Identity(b.size, b.size));
+  }
+  const Mat B = evaluate_pd_matrix(p, x, X);
+  Mat Bd = Mat::Zero(5, 5);
+  for (std::size_t k = 0; k < p.blocks.size(); ++k) {
+    const Block& b = p.blocks[k];
+    const Mat Z = -b.evaluate(x) - p.epsilon * Mat::Identity(b.size, b.size);
+    REQUIRE(Eigen::LLT<Mat>(Z).info() == Eigen::Success);
+    const Mat S = Z.inverse();
+    for (int i = 0; i < 5; ++i)
+      for (int j = 0; j < 5; ++j) Bd(i, j) += (b.derivative(x, i) * X[k] * b.derivative(x, j) * S).trace();
+  }
+  INFO("B =\n" << B << "\ndense formula =\n" << Bd);
+  // Z ≈ 6I here (cond < 10) and X well-conditioned: both are sums of O(n³) products of O(1)
+  // terms, so they agree to rounding, ~1e3 eps of the scale as in the Hessian test above.
+  const double scale = std::max(1.0, Bd.cwiseAbs().maxCoeff());
+  CHECK((B - Bd).cwiseAbs().maxCoeff() <= 1e3 * std::numeric_limits<double>::epsilon() * scale);
+  // Variable 3 only touches block 0; the "entry" coefficient is genuinely coupled to it there.
+  CHECK(B(3, 2) != 0.0);
+  // Bad input is an exception naming what is wrong.
+  CHECK_THROWS_WITH(evaluate_pd_matrix(p, x, {X[0]}), Catch::Contains("blocks"));
+  Vec outside = x;
+  outside(3) = 10.0;
+  CHECK_THROWS_WITH(evaluate_pd_matrix(p, outside, X), Catch::Contains("strictly inside"));
+}
+
 TEST_CASE("barrier: primal and primal-dual agree on a random structured problem", "[unit][barrier]") {
   // Random blocks over overlapping variable subsets, every variable in [−5, 5]: a compact
   // feasible set (x = 0 strictly inside), so a finite optimum that the two algorithms must agree

@@ -27,4 +27,11 @@ struct BarrierEvaluation {
 /// or not finite, or the problem has bilinear terms (the barrier backend is affine only).
 BarrierEvaluation evaluate_barrier(const Problem& problem, const Vec& x, double t);
 
+/// The primal–dual Newton matrix of the default algorithm, B_ij = Σ_k tr(F_ki X_k F_kj Z_k⁻¹)
+/// with Z_k = −M_k(x) − εI (block terms only: bound multipliers zero), as the backend assembles
+/// it for CHOLMOD (dense copy). X holds one symmetric matrix per block of the problem (blocks
+/// without variables are ignored). Throws std::invalid_argument for wrong sizes, bilinear terms,
+/// or an x that is not strictly inside every block and bound.
+Mat evaluate_pd_matrix(const Problem& problem, const Vec& x, const std::vector<Mat>& X);
+
 }  // namespace tsobs::synth
