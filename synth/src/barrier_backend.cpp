@@ -17,7 +17,10 @@
 // "primal-dual" (the default) — the same Newton matrix with the dual iterate X_k in place of
 // Z_k⁻¹/t: B_ij = Σ_k tr(F_ki X_k F_kj Z_k⁻¹), the HKM direction with Mehrotra's
 // predictor–corrector (Helmberg–Rendl–Vanderbei–Wolkowicz 1996, Kojima–Shindoh–Hara 1997,
-// Monteiro 1997; what SDPA does), x kept strictly feasible. Stopping rule: the gap
+// Monteiro 1997; what SDPA does), x kept strictly feasible. B is formed as a Gram matrix of
+// H_i = L⁻¹ F_i R (Z = L Lᵀ, X = R Rᵀ) and X dZ Z⁻¹ of the direction from the same factors, so
+// that near the optimum, where Z⁻¹ ~ 1/μ, B dx = rhs still means dual feasibility of the step
+// (gram_kernel). Stopping rule: the gap
 // Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) with the dual residual
 // r = c + Σ_k tr(F_k· X_k) − w_l + w_u small enough that its effect, estimated as
 // max_j |r_j|·max(1, |x_j|), is below 100·tolerance·max(1, |cᵀx|) (details at follow_path_pd). A stall
@@ -26,8 +29,12 @@
 // Why it is the default: on the lipschitz max-beta family (n = 6, p = 2) the primal method's
 // Newton steps grow with the rule count — its central path crawls as the gains approach their
 // bound κ_W (111 / 383 steps at r = 16 / 64, ~440 at r = 256 even with μ = 3–5) — while the
-// primal–dual one takes 29 / 34 / 35 / 40 iterations at r = 16 / 64 / 256 / 1024 for the same
-// optimum (agreement ~1e-9 relative), each iteration costing the same structured assembly.
+// primal–dual one takes 18 / 22 / 29 / 29 / 48 / 50 iterations at r = 16 / 64 / 256 / 512 /
+// 2048 / 4096 (the benchmark's synthetic family, κ_W = 10) for the same optimum, each iteration
+// costing about one structured assembly. r = 1024 sits on the rounding floor: its dual residual
+// floor u·|B|·|dx| (B ~ 1/μ on the active blocks, dx O(1) along the flat optimal face of P) is
+// near the tolerance there, so rounding-level changes move it between 40 and 61 iterations
+// (optimal) and a stall at a gap bound of ~1e-6 ("feasible", with one refinement step fewer).
 // The primal method stays available ("primal"): its m/t needs no dual residual, and it is the
 // fallback when the primal–dual run fails far from the tolerance.
 //
@@ -595,6 +602,21 @@ class Barrier {
   // L = cᵀx − Σ_k tr(X_k Z_k(x)) − Σ w_l (x − l) − Σ w_u (u − x). Dual feasibility:
   // r_j = c_j + Σ_k tr(F_kj X_k) − w_l,j + w_u,j = 0; the gap cᵀx − d(X) = Σ tr(X Z) + Σ w z.
 
+  /// Phase 1 (blocks Z_k(x) + sI, s the value of its last variable): whether x is strictly
+  /// feasible without s, i.e. every Z_k(x) = (Z_k + sI) − sI ≻ 0 — one Cholesky per block, of
+  /// Z_k(x) − δI with δ = 1e-9·max(1, max diag) so that phase 2, which re-forms Z_k(x) from x
+  /// with other rounding, finds it positive definite too.
+  bool feasible_without_s(double s) {
+    for (BlockWork& w : work_) {
+      w.T = w.Z;
+      const double delta = 1e-9 * std::max(1.0, w.T.diagonal().cwiseAbs().maxCoeff());
+      w.T.diagonal().array() -= s + delta;
+      trial_llt_.compute(w.T);
+      if (trial_llt_.info() != Eigen::Success) return false;
+    }
+    return true;
+  }
+
   /// Sets the dual blocks (internal order), w = 0 (tests: evaluate_pd_matrix).
   void set_dual(const std::vector<Mat>& X) {
     for (std::size_t k = 0; k < work_.size(); ++k) work_[k].X = X[k];
@@ -621,7 +643,7 @@ class Barrier {
   /// Σ_k tr(X_k Z_k) + Σ w·slack (the duality gap when the dual residual is zero).
   double complementarity() const {
     double g = 0.0;
-    for (const BlockWork& w : work_) g += (w.X.cwiseProduct(full(w.Z))).sum();
+    for (const BlockWork& w : work_) g += trace_lower(w.X, w.Z);
     for (int j = 0; j < ip_.nv; ++j) {
       if (std::isfinite(ip_.lower(j))) g += wl_(j) * (x_(j) - ip_.lower(j));
       if (std::isfinite(ip_.upper(j))) g += wu_(j) * (ip_.upper(j) - x_(j));
@@ -787,10 +809,13 @@ class Barrier {
     std::vector<Mat> X;
     Vec wl, wu;
   };
-  PdState pd_state() const {
-    PdState st{x_, {}, wl_, wu_};
-    for (const BlockWork& w : work_) st.X.push_back(w.X);
-    return st;
+  /// Copies the iterate into st, reusing st's storage (it is saved at most iterations).
+  void save_pd_state(PdState& st) const {
+    st.x = x_;
+    st.wl = wl_;
+    st.wu = wu_;
+    st.X.resize(work_.size());
+    for (std::size_t k = 0; k < work_.size(); ++k) st.X[k] = work_[k].X;
   }
   void pd_restore(const PdState& st) {
     x_ = st.x;
@@ -954,7 +979,11 @@ class Barrier {
   /// Complementarity after steps (ap, ad) along the current direction.
   double complementarity_after(double ap, double ad) const {
     double g = 0.0;
-    for (const BlockWork& w : work_) g += ((w.X + ad * w.dX).cwiseProduct(full(w.Z) + ap * w.dZ)).sum();
+    for (const BlockWork& w : work_) {
+      // tr((X + ad dX)(Z + ap dZ)) expanded, without forming either sum.
+      g += trace_lower(w.X, w.Z) + ad * trace_lower(w.dX, w.Z) + ap * (w.X.cwiseProduct(w.dZ)).sum() +
+           ap * ad * (w.dX.cwiseProduct(w.dZ)).sum();
+    }
     for (int j = 0; j < ip_.nv; ++j) {
       if (std::isfinite(ip_.lower(j))) g += (wl_(j) + ad * dwl_(j)) * (x_(j) - ip_.lower(j) + ap * dx_(j));
       if (std::isfinite(ip_.upper(j))) g += (wu_(j) + ad * dwu_(j)) * (ip_.upper(j) - x_(j) - ap * dx_(j));
@@ -1037,9 +1066,15 @@ class Barrier {
     return dmax > 0.0 ? kMaxMove * (1.0 + xmax) / dmax : kInf;
   }
 
-  static Mat full(const Mat& lower) {
-    Mat M = lower.selfadjointView<Eigen::Lower>();
-    return M;
+  /// tr(A Z) for symmetric A (full) and symmetric Z given by its lower triangle.
+  static double trace_lower(const Mat& A, const Mat& Zlower) {
+    const Eigen::Index n = A.rows();
+    double d = 0.0, off = 0.0;
+    for (Eigen::Index c = 0; c < n; ++c) {
+      d += A(c, c) * Zlower(c, c);
+      for (Eigen::Index r = c + 1; r < n; ++r) off += A(r, c) * Zlower(r, c);
+    }
+    return d + 2.0 * off;
   }
 
   /// tr(F T) for F given by its lower entries (symmetric) and any square T.
@@ -1605,7 +1640,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
     }
     if (bound < best_bound) {
       best_bound = bound;
-      best = bar.pd_state();
+      bar.save_pd_state(best);
     }
     if (gap <= target && bound > kResidualSlack * target && certify_attempts++ < kCertifyAttempts) {
       // The complementarity is there, the residual term is not: try the exact dual correction.
@@ -1801,7 +1836,10 @@ class BarrierBackend final : public Backend {
         return finish(res, x);
       }
       double s_lower = -kInf;
-      auto stop = [&](const Vec& z) { return z(nv) < 0.0; };
+      // Stop as soon as x itself is strictly feasible: s < 0 implies it, but s bounds the worst
+      // block's λ_max + ε from above, so x is often feasible while s > 0 — on the FJRM row after
+      // 4 phase-1 iterations instead of 6 (s is only a slack; phase 2 starts from x).
+      auto stop = [&](const Vec& z) { return z(nv) < 0.0 || bar1.feasible_without_s(z(nv)); };
       // s* >= s − gap when gap is a true bound. The primal–dual path calls this first with its
       // gap estimate and, when that would make a claim, again with a certified gap; so only the
       // call that returns a claim sets s_lower (no maximum over estimates).

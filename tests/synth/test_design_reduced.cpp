@@ -4,6 +4,7 @@
 // the full optimum (reduced <= full at any gain bound, full at a bound the recovered gains
 // satisfy <= achieved), the design is verified by verify::certify, bad combinations are refused.
 #include "random_models.hpp"
+#include "tsobs/model/model_file.hpp"
 #include "tsobs/synth/design.hpp"
 #include "tsobs/verify/certify.hpp"
 
@@ -130,4 +131,38 @@ TEST_CASE("design reduced: dmvt is refused naming reduced", "[unit][reduced][des
   ds.reduced = true;
   const tsobs::TSModel m = random_model(2, 7);
   CHECK_THROWS_WITH(solve_design(m, ds, "barrier"), Contains("reduced") && Contains("dmvt"));
+}
+
+TEST_CASE("design reduced: FJRM paper16 with the encoder is verified", "[unit][reduced][design]") {
+  // The main example through the reduced formulation (tsobs design examples/fjrm-encoder.json
+  // -c lipschitz --formulation reduced). A regression guard: a change of the barrier once left
+  // every back-off unrecoverable here (inconclusive, no gains file), which the random family above
+  // did not show.
+  const tsobs::TSModel m = tsobs::load_model_file(std::string(TSOBS_SOURCE_DIR) + "/examples/fjrm-encoder.json");
+  const DesignSettings ds = [] {
+    DesignSettings s;
+    s.condition = Condition::Lipschitz;
+    s.objective = Objective::MaxBeta;
+    s.bound_w = std::nullopt;  // the reduced formulation eliminates unbounded gains
+    s.reduced = true;
+    return s;
+  }();
+  const DesignRun run = solve_design(m, ds, "barrier");
+  INFO(run.result.message);
+  REQUIRE(run.result.status == SolveStatus::Optimal);
+  REQUIRE(run.has_design);
+  CHECK(run.backoff <= 1e-1);
+  const tsobs::GainsFile g = to_gains_file(m, ds, run);
+  const tsobs::verify::Certificate cert = tsobs::verify::certify(m, g);
+  INFO(cert.message);
+  CHECK(cert.verdict == tsobs::verify::Verdict::Verified);
+  // Bracket: with unbounded gains the reduced optimum is a lower bound of every full problem, so
+  // of the full optimum at the default κ_W = 1e4 too (two solves: kAgree relative).
+  DesignSettings fs = ds;
+  fs.reduced = false;
+  fs.bound_w = 1e4;
+  const DesignRun full = solve_design(m, fs, "barrier");
+  REQUIRE(full.result.status == SolveStatus::Optimal);
+  CHECK(run.reduced_objective <= full.objective * (1.0 + kAgree));
+  CHECK(run.objective >= run.reduced_objective);
 }
