@@ -20,7 +20,8 @@
 // Monteiro 1997; what SDPA does), x kept strictly feasible. B is formed as a Gram matrix of
 // H_i = L⁻¹ F_i R (Z = L Lᵀ, X = R Rᵀ) and X dZ Z⁻¹ of the direction from the same factors, so
 // that near the optimum, where Z⁻¹ ~ 1/μ, B dx = rhs still means dual feasibility of the step
-// (gram_kernel). Stopping rule: the gap
+// up to rounding relative to those factors (gram_kernel; the first iteration of a phase, which
+// reuses the barrier Hessian, is the exception, harmless at the starting μ0). Stopping rule: the gap
 // Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) with the dual residual
 // r = c + Σ_k tr(F_k· X_k) − w_l + w_u small enough that its effect, estimated as
 // max_j |r_j|·max(1, |x_j|), is below 100·tolerance·max(1, |cᵀx|) (details at follow_path_pd). A stall
@@ -29,9 +30,9 @@
 // Why it is the default: on the lipschitz max-beta family (n = 6, p = 2) the primal method's
 // Newton steps grow with the rule count — its central path crawls as the gains approach their
 // bound κ_W (111 / 383 steps at r = 16 / 64, ~440 at r = 256 even with μ = 3–5) — while the
-// primal–dual one takes 18 / 22 / 29 / 29 / 48 / 50 iterations at r = 16 / 64 / 256 / 512 /
-// 2048 / 4096 (the benchmark's synthetic family, κ_W = 10) for the same optimum, each iteration
-// costing about one structured assembly. r = 1024 sits on the rounding floor: its dual residual
+// primal–dual one takes 18 / 22 / 29 / 29 / 45 / 54 iterations at r = 16 / 64 / 256 / 512 /
+// 2048 / 4096 (benchmark of 5a18561, synthetic family, κ_W = 10) for the same optimum, each
+// iteration costing about one structured assembly. r = 1024 sits on the rounding floor: its dual residual
 // floor u·|B|·|dx| (B ~ 1/μ on the active blocks, dx O(1) along the flat optimal face of P) is
 // near the tolerance there, so rounding-level changes move it between 40 and 61 iterations
 // (optimal) and a stall at a gap bound of ~1e-6 ("feasible", with one refinement step fewer).
@@ -40,7 +41,9 @@
 //
 // Phase 1 (B&V §11.4.1), with the chosen algorithm, finds a strictly feasible start: minimise s
 // subject to M_k(x) − sI ⪯ −εI, from x0 (settings.x0 or 0, pushed inside the bounds) and
-// s0 = max_k λ_max(M_k(x0)) + ε + max(1, 0.1|·|). It stops as soon as s < 0. Its optimum obeys
+// s0 = max_k λ_max(M_k(x0)) + ε + max(1, 0.1|·|). It stops as soon as x is strictly feasible
+// with a margin relative to s: s < 0, or Z_k(x) ≻ s·I for every block (feasible_without_s). Its
+// optimum obeys
 // s* >= s − gap (m₁/t for primal; for primal–dual the gap Σ tr(X'Z) of an exactly dual-feasible
 // correction X' of X, Barrier::certified_gap — its gap estimate only decides when to compute it);
 // when that lower bound is > 0, or phase 1 has converged with s >= 0, no point has
@@ -555,6 +558,7 @@ class Barrier {
   /// direction the blocks do not see, e.g. an unbounded variable). False if that fails too.
   bool factorize() {
     ++factor_generation_;
+    matrix_scale_ = 1.0;  // a new factor is of the matrix as assembled
     regularized_ = false;
     if (sys_.factorize()) return true;
     regularized_ = true;
@@ -602,15 +606,17 @@ class Barrier {
   // L = cᵀx − Σ_k tr(X_k Z_k(x)) − Σ w_l (x − l) − Σ w_u (u − x). Dual feasibility:
   // r_j = c_j + Σ_k tr(F_kj X_k) − w_l,j + w_u,j = 0; the gap cᵀx − d(X) = Σ tr(X Z) + Σ w z.
 
-  /// Phase 1 (blocks Z_k(x) + sI, s the value of its last variable): whether x is strictly
-  /// feasible without s, i.e. every Z_k(x) = (Z_k + sI) − sI ≻ 0 — one Cholesky per block, of
-  /// Z_k(x) − δI with δ = 1e-9·max(1, max diag) so that phase 2, which re-forms Z_k(x) from x
-  /// with other rounding, finds it positive definite too.
+  /// Phase 1 (blocks Z_k(x) + sI, s > 0 the value of its last variable): whether x is strictly
+  /// feasible without s and not next to the boundary: every Z_k(x) = (Z_k + sI) − sI ≻ s·I, so
+  /// λ_min(Z_k(x)) >= λ_min(Z_k + sI)/2 — phase 2 then starts at least half as far inside as
+  /// phase 1 was (a Z_k(x) ≻ 0 barely would give X = μ0 Z⁻¹ entries ~1/λ_min). One Cholesky per
+  /// block, of Z_k + sI − (2s + δ)I, δ = 1e-9·max(1, max diag) for the rounding of re-forming
+  /// Z_k(x) in phase 2.
   bool feasible_without_s(double s) {
     for (BlockWork& w : work_) {
       w.T = w.Z;
       const double delta = 1e-9 * std::max(1.0, w.T.diagonal().cwiseAbs().maxCoeff());
-      w.T.diagonal().array() -= s + delta;
+      w.T.diagonal().array() -= 2.0 * s + delta;
       trial_llt_.compute(w.T);
       if (trial_llt_.info() != Eigen::Success) return false;
     }
@@ -681,7 +687,7 @@ class Barrier {
   /// (X = μ0 Z⁻¹, w = μ0/slack) B is exactly μ0 times the barrier Hessian H at t = 0, and p is
   /// that barrier's gradient — both of which derivatives(0) + factorize() (initial_t) have just
   /// formed and factorised. So the factor of H is kept and pd_direction divides by μ0; this
-  /// saves one assembly per phase (2 of ~27 on the FJRM row). Call only when that factorisation
+  /// saves one assembly per phase (2 of ~23 on the FJRM row). Call only when that factorisation
   /// succeeded unregularised and nothing has been factorised since (factor_generation).
   void reuse_barrier_matrix(double mu0) {
     for (std::size_t k = 0; k < ip_.blocks.size(); ++k) prepare_block(k);
@@ -867,7 +873,8 @@ class Barrier {
           if (e.row != e.col) D(e.col, e.row) += y(b.vars[a]) * e.value;
         }
       w.T.noalias() = D * w.X;
-      w.X.noalias() += w.X * w.T;
+      w.C2.noalias() = w.X * w.T;  // X D X into scratch: X must not alias its own product
+      w.X += w.C2;
       w.T = 0.5 * (w.X + w.X.transpose());
       w.X = w.T;
       xllt_.compute(w.X);
@@ -1151,10 +1158,11 @@ class Barrier {
   /// and tr_(i) = tr(F_i Z⁻¹). Why not pd_kernel's [vec(X F_i)ᵀ vec(F_j Z⁻¹)]: near the optimum
   /// Z⁻¹ has entries ~1/μ, and that product sums terms of that size to get the O(1) part of B —
   /// absolute error u/μ, the same order as B's small eigenvalues. As a Gram matrix B is formed
-  /// from factors whose rounding is relative to |L⁻¹||F_i||R|, positive semidefinite by
-  /// construction. Measured on the lipschitz family: r = 256 took 66 iterations with the product
-  /// form and 29 with this one (128: 29 → 25, 512: 38 → 29, 2048: a stall at 82 → optimal at
-  /// 43), same optimum; pd_direction forms X dZ Z⁻¹ from the same factors (see there).
+  /// from factors whose rounding is relative to |L⁻¹||F_i||R|, positive semidefinite up to the
+  /// rounding of one product. Measured on the benchmark's lipschitz family (f8601ad → 5a18561):
+  /// r = 128 / 256 / 512 / 4096 took 29 / 66 / 38 / 67 iterations with the product form and
+  /// 25 / 29 / 29 / 54 with this one; r = 1024 and 2048 went from stalls ("feasible" at 69 and 82)
+  /// to optimal at 61 and 45; same optima. pd_direction forms X dZ Z⁻¹ from the same factors.
   void gram_kernel(std::size_t k, int count, const BlockWork& w) {
     const IBlock& b = ip_.blocks[k];
     const int n = b.size;
@@ -1473,7 +1481,7 @@ double initial_t(Barrier& bar, const IProblem& ip, bool* factorised = nullptr) {
 }
 
 /// The path-following loop on one internal problem from a strictly feasible point.
-/// `stop_after_step` ends the run early (phase 1: s < 0); `after_center` may declare
+/// `stop_after_step` ends the run early (phase 1: x strictly feasible); `after_center` may declare
 /// infeasibility (phase 1: the lower bound s − m/t > 0) by returning a message.
 PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
                        const std::function<bool(const Vec&)>& stop_after_step,
@@ -1836,9 +1844,9 @@ class BarrierBackend final : public Backend {
         return finish(res, x);
       }
       double s_lower = -kInf;
-      // Stop as soon as x itself is strictly feasible: s < 0 implies it, but s bounds the worst
-      // block's λ_max + ε from above, so x is often feasible while s > 0 — on the FJRM row after
-      // 4 phase-1 iterations instead of 6 (s is only a slack; phase 2 starts from x).
+      // Stop as soon as x itself is strictly feasible with a margin: s < 0 implies it, but s
+      // bounds the worst block's λ_max + ε from above, so x is often well inside while s > 0
+      // (s is only a slack; phase 2 starts from x).
       auto stop = [&](const Vec& z) { return z(nv) < 0.0 || bar1.feasible_without_s(z(nv)); };
       // s* >= s − gap when gap is a true bound. The primal–dual path calls this first with its
       // gap estimate and, when that would make a claim, again with a certified gap; so only the
