@@ -164,7 +164,6 @@ std::vector<CoverTerm> low_rank_form(const std::vector<Entry>& F, int n) {
   std::vector<CoverTerm> out;
   std::vector<char> covered(F.size(), 0);
   std::vector<int> count(n);
-  std::vector<char> chosen(n, 0);
   std::size_t left = F.size();
   while (left > 0) {
     std::fill(count.begin(), count.end(), 0);
@@ -174,7 +173,6 @@ std::vector<CoverTerm> low_rank_form(const std::vector<Entry>& F, int n) {
       if (F[e].col != F[e].row) ++count[F[e].col];
     }
     const int s = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
-    chosen[s] = 1;
     out.push_back({s, {}});
     if (3 * static_cast<int>(out.size()) >= n) return {};
     for (std::size_t e = 0; e < F.size(); ++e)
@@ -188,7 +186,7 @@ std::vector<CoverTerm> low_rank_form(const std::vector<Entry>& F, int n) {
   for (const Entry& e : F) {
     if (e.row == e.col) {
       out[term_of[e.row]].g.push_back({e.row, 0.5 * e.value});
-    } else if (chosen[e.row]) {
+    } else if (term_of[e.row] >= 0) {
       out[term_of[e.row]].g.push_back({e.col, e.value});
     } else {
       out[term_of[e.col]].g.push_back({e.row, e.value});
@@ -705,7 +703,6 @@ class Barrier {
 
   /// pd_matrix without the factorisation (tests: evaluate_pd_matrix).
   void assemble_pd_matrix() {
-    matrix_scale_ = 1.0;
     p_ = Vec::Zero(ip_.nv);
     double* vals = sys_.values();
     std::fill(vals, vals + sys_.nnz(), 0.0);
@@ -1980,18 +1977,32 @@ class BarrierBackend final : public Backend {
 
 }  // namespace
 
-BarrierEvaluation evaluate_barrier(const Problem& problem, const Vec& x, double t) {
+namespace {
+
+/// The test entry points' common input checks: a valid problem and an x of its size.
+void check_point(const Problem& problem, const Vec& x) {
   problem.validate();
   if (x.size() != problem.num_vars())
     throw std::invalid_argument("x has " + std::to_string(x.size()) + " entries, the problem has " +
                                 std::to_string(problem.num_vars()) + " variables");
-  if (!std::isfinite(t) || t < 0.0)
-    throw std::invalid_argument("t must be finite and >= 0, got " + std::to_string(t));
+}
+
+/// The internal problem with every variable free (internal index = original index); affine only.
+IProblem all_free_internal(const Problem& problem, const Vec& x) {
   if (problem.has_bilinear())
     throw std::invalid_argument("barrier backend: affine problems only; use ipopt for max-alpha");
   std::vector<int> to_int(problem.num_vars());
   for (int j = 0; j < problem.num_vars(); ++j) to_int[j] = j;
-  const IProblem ip = build_internal(problem, to_int, x, false, problem.c);
+  return build_internal(problem, to_int, x, false, problem.c);
+}
+
+}  // namespace
+
+BarrierEvaluation evaluate_barrier(const Problem& problem, const Vec& x, double t) {
+  check_point(problem, x);
+  if (!std::isfinite(t) || t < 0.0)
+    throw std::invalid_argument("t must be finite and >= 0, got " + std::to_string(t));
+  const IProblem ip = all_free_internal(problem, x);
   BarrierEvaluation ev;
   Barrier bar(ip);
   // Blocks without variables are constant: build_internal drops them (they add a constant to
@@ -2015,22 +2026,15 @@ BarrierEvaluation evaluate_barrier(const Problem& problem, const Vec& x, double 
 }
 
 Mat evaluate_pd_matrix(const Problem& problem, const Vec& x, const std::vector<Mat>& X) {
-  problem.validate();
-  if (x.size() != problem.num_vars())
-    throw std::invalid_argument("x has " + std::to_string(x.size()) + " entries, the problem has " +
-                                std::to_string(problem.num_vars()) + " variables");
+  check_point(problem, x);
   if (X.size() != problem.blocks.size())
     throw std::invalid_argument("X has " + std::to_string(X.size()) + " blocks, the problem has " +
                                 std::to_string(problem.blocks.size()));
-  if (problem.has_bilinear())
-    throw std::invalid_argument("barrier backend: affine problems only; use ipopt for max-alpha");
   for (std::size_t k = 0; k < X.size(); ++k)
     if (X[k].rows() != problem.blocks[k].size || X[k].cols() != problem.blocks[k].size)
       throw std::invalid_argument("X[" + std::to_string(k) + "] is not " + std::to_string(problem.blocks[k].size) +
                                   " x " + std::to_string(problem.blocks[k].size));
-  std::vector<int> to_int(problem.num_vars());
-  for (int j = 0; j < problem.num_vars(); ++j) to_int[j] = j;
-  const IProblem ip = build_internal(problem, to_int, x, false, problem.c);
+  const IProblem ip = all_free_internal(problem, x);
   Barrier bar(ip);
   if (!bar.set_point(x)) throw std::invalid_argument("x is not strictly inside the blocks and bounds");
   std::vector<Mat> Xi;

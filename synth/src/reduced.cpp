@@ -139,6 +139,9 @@ Mat min_norm_gain_at(const Mat& Q, const Mat& C, double eps, double margin, cons
   // rules reach κ = 380–540.
   SolverSettings s;
   s.time_limit_s = 60.0;
+  auto usable = [&](const SolveResult& q) {
+    return (q.status == SolveStatus::Optimal || q.status == SolveStatus::Feasible) && q.x.size() == pb.num_vars();
+  };
   SolveResult r = make_backend("barrier")->solve(pb, s);
   if (r.status != SolveStatus::Optimal) {
     s.x0 = Vec::Zero(pb.num_vars());
@@ -146,14 +149,10 @@ Mat min_norm_gain_at(const Mat& Q, const Mat& C, double eps, double margin, cons
       for (int j = 0; j < p; ++j) s.x0(w[a * p + j]) = W0(a, j);
     s.x0(kappa) = 2.0 * W0.norm() + 1.0;
     SolveResult from_finsler = make_backend("barrier")->solve(pb, s);
-    auto usable = [&](const SolveResult& q) {
-      return (q.status == SolveStatus::Optimal || q.status == SolveStatus::Feasible) && q.x.size() == pb.num_vars();
-    };
     // The smaller κ of the usable results.
     if (usable(from_finsler) && (!usable(r) || from_finsler.objective < r.objective)) r = std::move(from_finsler);
   }
-  if ((r.status != SolveStatus::Optimal && r.status != SolveStatus::Feasible) || r.x.size() != pb.num_vars())
-    return Mat();
+  if (!usable(r)) return Mat();
   Mat W(n, p);
   for (int a = 0; a < n; ++a)
     for (int j = 0; j < p; ++j) W(a, j) = r.x(w[a * p + j]);
