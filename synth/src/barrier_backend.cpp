@@ -22,20 +22,22 @@
 // that near the optimum, where Z⁻¹ ~ 1/μ, B dx = rhs still means dual feasibility of the step
 // up to rounding relative to those factors (gram_kernel; the first iteration of a phase, which
 // reuses the barrier Hessian, is the exception, harmless at the starting μ0). Stopping rule: the gap
-// Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) with the dual residual
+// Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) — or below the effect of the dual
+// residual, once that has stopped falling — with the dual residual
 // r = c + Σ_k tr(F_k· X_k) − w_l + w_u small enough that its effect, estimated as
 // max_j |r_j|·max(1, |x_j|), is below 100·tolerance·max(1, |cᵀx|) (details at follow_path_pd). A stall
 // close to that returns the best point as Feasible with its gap bound; a stall far from it
-// restarts with the primal method.
+// restarts with the primal method. Where the affine step collapses (< kCollapse of the way to the
+// boundary), the direction is recomputed from a damped factor of the Newton matrix (kDamping).
 // Why it is the default: on the lipschitz max-beta family (n = 6, p = 2) the primal method's
 // Newton steps grow with the rule count — its central path crawls as the gains approach their
 // bound κ_W (111 / 383 steps at r = 16 / 64, ~440 at r = 256 even with μ = 3–5) — while the
 // primal–dual one takes 18 / 22 / 29 / 29 / 45 / 54 iterations at r = 16 / 64 / 256 / 512 /
 // 2048 / 4096 (benchmark of 5a18561, synthetic family, κ_W = 10) for the same optimum, each
-// iteration costing about one structured assembly. r = 1024 sits on the rounding floor: its dual residual
-// floor u·|B|·|dx| (B ~ 1/μ on the active blocks, dx O(1) along the flat optimal face of P) is
-// near the tolerance there, so rounding-level changes move it between 40 and 61 iterations
-// (optimal) and a stall at a gap bound of ~1e-6 ("feasible", with one refinement step fewer).
+// iteration costing about one structured assembly; r = 1024 took 61 there, on a rounding floor
+// of the dual residual (u·|B|·|dx| summed over the rules in the rows of P, with B ~ 1/μ on the
+// active blocks and dx large along the flat optimal face of P), 30 with the complementarity rule
+// and the damped direction (kCollapse), and r = 2048 / 4096 42 / 48.
 // The primal method stays available ("primal"): its m/t needs no dual residual, and it is the
 // fallback when the primal–dual run fails far from the tolerance.
 //
@@ -142,6 +144,23 @@ constexpr double kDiverged = 1e15;
 // λI − A − sI), whose regularised direction has an arbitrary, huge length; any well-posed step
 // is far shorter (it would still let a variable grow 1000-fold per step).
 constexpr double kMaxMove = 1e3;
+// Primal–dual step collapse: when the affine direction can go less than kCollapse of the way to
+// the boundary, it is recomputed from the factor of B + δI, δ = kDamping·max_j B_jj (the proximal
+// or primal regularisation of Altman & Gondzio 1999), and kept if it goes further. Why: near the
+// optimum B has eigenvalues from ~1/μ (active blocks) down to ~μ/κ_P² (the flat face of the
+// optimum along P, with the gains following it, seen only by the far bound P ⪯ κ_P I); rounding
+// of the right-hand side along those directions is amplified by 1/curvature. Measured on the
+// synthetic r = 1024 row: |dx|∞ jumped from 0.14 to 504 at a gap of 3e-6 (max_j B_jj 1.7e9), the
+// step fell to 3e-4 even for the centring direction, and 13 iterations passed at a constant gap;
+// with the damped direction there the steps were 0.53/0.49 and the run took 30 iterations
+// instead of 45 (61 before the complementarity rule of follow_path_pd) to the same bound.
+// δ = 1e-14·max B_jj is ~45 u·max B_jj: directions with curvature below it are numerically null
+// in the assembled B. Damping every iteration instead moved the objective by 2.9e-6 relative at
+// r = 2048 (residual δ·dx spread over all 24598 variables) while the gap estimate said 9e-8,
+// so it is only the fallback; 0.05 (against 0.01: 36 iterations at r = 1024) triggered on no
+// other benchmark row.
+constexpr double kCollapse = 0.05;
+constexpr double kDamping = 1e-14;
 
 struct Entry {
   int row;
@@ -558,6 +577,7 @@ class Barrier {
     ++factor_generation_;
     matrix_scale_ = 1.0;  // a new factor is of the matrix as assembled
     regularized_ = false;
+    damped_ = false;
     if (sys_.factorize()) return true;
     regularized_ = true;
     double scale = 1.0;
@@ -571,6 +591,31 @@ class Barrier {
     return false;
   }
   Vec solve(const Vec& b) { return sys_.solve(b); }
+  /// Refactorises the assembled (primal–dual) Newton matrix with δ = kDamping·max_j B_jj added to
+  /// its diagonal, for the factor only: solve() still refines against B itself. Directions of B
+  /// with curvature far below δ are those it cannot resolve (see kDamping); the damped factor
+  /// leaves them nearly unmoved, and the refinement restores the rest of B⁻¹ rhs. Keeps the
+  /// scale of a reused barrier matrix. False when even the damped matrix cannot be factorised.
+  bool damp_factor() {
+    double* vals = sys_.values();
+    double top = 0.0;
+    for (int j = 0; j < ip_.nv; ++j) top = std::max(top, vals[diag_pos_[j]]);
+    if (!(top > 0.0)) return false;
+    const double delta = kDamping * top;
+    damp_diag_.resize(ip_.nv);
+    for (int j = 0; j < ip_.nv; ++j) {
+      damp_diag_[j] = vals[diag_pos_[j]];
+      vals[diag_pos_[j]] += delta;
+    }
+    const double scale = matrix_scale_;
+    const bool ok = factorize();
+    matrix_scale_ = scale;
+    for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] = damp_diag_[j];  // exactly B again
+    damped_ = ok;
+    return ok;
+  }
+  /// The direction of this iteration came from damp_factor's factor (diagnostics).
+  bool damped() const { return damped_; }
   /// The last factorize() needed a multiple of I (a direction no block or bound sees).
   bool regularized() const { return regularized_; }
   /// Counts factorize() calls: tells whether the factor is still the one a caller made.
@@ -1386,6 +1431,8 @@ class Barrier {
   Vec g_;
   Vec dx_;  ///< current direction
   bool regularized_ = false;
+  bool damped_ = false;
+  std::vector<double> damp_diag_;  ///< damp_factor: B's diagonal, restored after the factorisation
   long factor_generation_ = 0;
   double matrix_scale_ = 1.0;  ///< the factorised matrix is B / matrix_scale_ (reuse_barrier_matrix)
   Vec p_;
@@ -1450,7 +1497,8 @@ enum class PathOutcome { Converged, Stopped, Unbounded, IterationLimit, TimeLimi
 struct PathReport {
   PathOutcome outcome = PathOutcome::Converged;
   double t = 0.0;
-  double gap = kInf;    ///< m/t at the last completed centring
+  double gap = kInf;    ///< m/t at the last completed centring (primal–dual: the gap bound)
+  std::string converged_by;  ///< primal–dual Converged: which test passed, with its numbers
   std::string detail;
 };
 
@@ -1566,7 +1614,9 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
 /// that put the stop on a knife edge (bound 1.48e-5 against the limit 1.76e-5 with the residual
 /// at its rounding floor 1.5e-9), and a change of rounding (another kernel, -march=native) turned
 /// 20 iterations into a 42-iteration stall at the same objective. It stops when
-/// Σ tr(XZ) + Σ w·slack <= tolerance·s and bound <= 100·tolerance·s, s = max(1, |cᵀx|); when
+/// bound <= 100·tolerance·s, s = max(1, |cᵀx|), and the gap Σ tr(XZ) + Σ w·slack is at most
+/// max(tolerance·s, bound − gap): once the gap is below the residual term, which at the
+/// residual's rounding floor does not fall with it, more iterations cannot lower the bound. When
 /// only the residual term is too large it first tries an exact dual correction
 /// (Barrier::certified_gap). A plain relative residual test is not enough: with P or the gains
 /// near 1e4 a residual of 1e-8 moved the claimed optimum by 6e-6 relative on a reduced
@@ -1639,8 +1689,17 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       }
     }
     const double target = run.settings.tolerance * std::max(1.0, std::abs(obj));
-    if (gap <= target && bound <= kResidualSlack * target) {
+    // Converged once the bound is within the residual allowance and the complementarity is no
+    // longer what limits it: below the tolerance, or below the residual term (bound − gap), which
+    // at the rounding floor of r does not fall with the gap, so further iterations cannot lower
+    // the bound below it. Measured at r = 1024 (synthetic): bound 5.5e-7 after 45 iterations,
+    // against 9.3e-7 after 61 when the complementarity alone had to reach 1e-8.
+    if (bound <= kResidualSlack * target && gap <= std::max(target, bound - gap)) {
       rep.outcome = PathOutcome::Converged;
+      rep.converged_by = "gap tr(XZ) + w·slack = " + fmt(gap) +
+                         (gap <= target ? " <= tolerance·max(1, |cᵀx|)" : " <= the dual-residual term") +
+                         "; with that term the duality-gap estimate is " + fmt(bound) +
+                         " <= 100·tolerance·max(1, |cᵀx|)";
       return rep;
     }
     if (bound < best_bound) {
@@ -1655,6 +1714,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       if (cert <= target) {
         rep.gap = cert;
         rep.outcome = PathOutcome::Converged;
+        rep.converged_by = "duality-gap bound of an exactly dual-feasible correction = " + fmt(cert) +
+                           " <= tolerance·max(1, |cᵀx|)";
         return rep;
       }
     }
@@ -1686,6 +1747,22 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
     double ap = 0.0, ad = 0.0;
     bar.max_steps(ap, ad, 1.0 / kTau);
+    if (std::min(ap, ad) < kCollapse) {
+      // Step collapse (see kCollapse): the affine direction of the damped factor, if it goes
+      // further; the corrector then solves with the same factor.
+      const double ap0 = ap, ad0 = ad;
+      bar.keep_direction();
+      bool better = false;
+      if (bar.damp_factor() && bar.pd_direction(0.0, false)) {
+        bar.max_steps(ap, ad, 1.0 / kTau);
+        better = std::min(ap, ad) > std::min(ap0, ad0);
+      }
+      if (!better) {
+        bar.restore_direction();
+        ap = ap0;
+        ad = ad0;
+      }
+    }
     const double ap_aff = ap, ad_aff = ad;
     const double mu_aff = bar.complementarity_after(std::min(1.0, ap), std::min(1.0, ad)) / m;
     const double sigma = std::clamp(std::pow(std::max(mu_aff, 0.0) / mu, 3.0), 0.0, 1.0);
@@ -1721,8 +1798,9 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       double clo = 0.0, chi = 0.0;
       int cw = -1;
       bar.centrality(mu, clo, chi, cw);
-      std::fprintf(stderr, "barrier %s (primal-dual):   sigma = %.2e  step primal = %.3e  dual = %.3e  aff %.3e %.3e  xz/mu in [%.2e, %.2e] worst block %d (size %d) reg %d\n", phase,
-                   sigma, ap, ad, ap_aff, ad_aff, clo, chi, cw, cw >= 0 ? ip.blocks[cw].size : 0, int(bar.regularized()));
+      std::fprintf(stderr, "barrier %s (primal-dual):   sigma = %.2e  step primal = %.3e  dual = %.3e  aff %.3e %.3e  xz/mu in [%.2e, %.2e] worst block %d (size %d) reg %d damped %d\n", phase,
+                   sigma, ap, ad, ap_aff, ad_aff, clo, chi, cw, cw >= 0 ? ip.blocks[cw].size : 0, int(bar.regularized()),
+                   int(bar.damped()));
     }
     if (!(ap > kMinStep) || !bar.pd_update(ap, ad))
       return give_up(PathOutcome::Stalled, "primal-dual step vanished; best gap bound " + fmt(best_bound));
@@ -1944,7 +2022,8 @@ class BarrierBackend final : public Backend {
     switch (rep.outcome) {
       case PathOutcome::Converged:
         set_status(res, SolveStatus::Optimal, BarrierCode::Converged,
-                   gap + " <= tolerance·max(1, |cᵀx|)" + (fell_back ? " (" + rep.detail + ")" : ""));
+                   primal_dual && !fell_back ? rep.converged_by
+                                             : gap + " <= tolerance·max(1, |cᵀx|)" + (fell_back ? " (" + rep.detail + ")" : ""));
         break;
       case PathOutcome::Unbounded:
         set_status(res, SolveStatus::Unbounded, BarrierCode::Unbounded,
