@@ -157,8 +157,9 @@ constexpr double kMaxMove = 1e3;
 // δ = 1e-14·max B_jj is ~45 u·max B_jj: directions with curvature below it are numerically null
 // in the assembled B. Damping every iteration instead moved the objective by 2.9e-6 relative at
 // r = 2048 (residual δ·dx spread over all 24598 variables) while the gap estimate said 9e-8,
-// so it is only the fallback; 0.05 (against 0.01: 36 iterations at r = 1024) triggered on no
-// other benchmark row.
+// so it is only the fallback; 0.05 (against 0.01: 36 iterations at r = 1024) triggers on no
+// benchmark row below r = 1024. When the damped direction goes no further, the plain direction
+// and a fresh factor of B are used (r = 4096: twice, 48 -> 44 iterations).
 constexpr double kCollapse = 0.05;
 constexpr double kDamping = 1e-14;
 
@@ -612,6 +613,13 @@ class Barrier {
     matrix_scale_ = scale;
     for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] = damp_diag_[j];  // exactly B again
     damped_ = ok;
+    return ok;
+  }
+  /// Back from damp_factor to the factor of B as assembled (same scale).
+  bool undamp_factor() {
+    const double scale = matrix_scale_;
+    const bool ok = factorize();
+    matrix_scale_ = scale;
     return ok;
   }
   /// The direction of this iteration came from damp_factor's factor (diagnostics).
@@ -1757,7 +1765,9 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
         bar.max_steps(ap, ad, 1.0 / kTau);
         better = std::min(ap, ad) > std::min(ap0, ad0);
       }
-      if (!better) {
+      if (!better) {  // the plain direction, and its factor for the corrector
+        if (bar.damped() && !bar.undamp_factor())
+          return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
         bar.restore_direction();
         ap = ap0;
         ad = ad0;

@@ -528,6 +528,41 @@ TEST_CASE("barrier: structured lipschitz max-beta family (build_formulation)", "
   CHECK(r64.gamma >= r16.gamma * (1.0 - kGapSlack * kTol));
 }
 
+TEST_CASE("barrier: the primal-dual Optimal message names the test that stopped it, and its numbers hold",
+          "[unit][barrier]") {
+  // follow_path_pd stops when the gap estimate B (complementarity G plus the dual-residual term)
+  // is <= 100·tol·s, s = max(1, |cᵀx|), and G <= max(tol·s, B − G); the message quotes G and B.
+  // The numbers are printed with 6 significant digits: comparisons allow 1e-5 relative.
+  const double kPrinted = 1e-5;
+  for (int rules : {16, 64}) {
+    const FamilyRun fr = solve_family(rules, true);
+    check_family_run(fr);
+    const std::string& msg = fr.result.message;
+    INFO(msg);
+    const double s = std::max(1.0, std::abs(fr.result.objective));
+    const std::string g_key = "gap tr(XZ) + w·slack = ", b_key = "the duality-gap estimate is ";
+    const auto g_at = msg.find(g_key), b_at = msg.find(b_key);
+    REQUIRE(g_at != std::string::npos);
+    REQUIRE(b_at != std::string::npos);
+    const double G = std::stod(msg.substr(g_at + g_key.size()));
+    const double B = std::stod(msg.substr(b_at + b_key.size()));
+    CHECK(G >= 0.0);
+    CHECK(G <= B * (1.0 + kPrinted));  // the residual term is nonnegative
+    CHECK(B <= 100.0 * kTol * s * (1.0 + kPrinted));
+    if (msg.find("<= tolerance·max(1, |cᵀx|);") != std::string::npos) {
+      CHECK(G <= kTol * s * (1.0 + kPrinted));
+    } else {
+      REQUIRE_THAT(msg, Contains("<= the dual-residual term;"));
+      CHECK(G <= (B - G) * (1.0 + kPrinted) + kPrinted * B);
+    }
+    // The estimate against a true bound: the primal method's optimum, within its m/t (kGapSlack
+    // covers the centring tolerance, see there), must lie within B of the primal–dual objective.
+    const FamilyRun pr = solve_family(rules, true, "primal");
+    check_family_run(pr);
+    CHECK(std::abs(fr.result.objective - pr.result.objective) <= B + kGapSlack * kTol * s);
+  }
+}
+
 namespace {
 
 ReferenceResult reference(const std::string& solver, const Problem& problem, const std::string& name) {
