@@ -21,7 +21,8 @@
 // H_i = L⁻¹ F_i R (Z = L Lᵀ, X = R Rᵀ) and X dZ Z⁻¹ of the direction from the same factors, so
 // that near the optimum, where Z⁻¹ ~ 1/μ, B dx = rhs still means dual feasibility of the step
 // up to rounding relative to those factors (gram_kernel; the first iteration of a phase, which
-// reuses the barrier Hessian, is the exception, harmless at the starting μ0). Stopping rule: the gap
+// reuses the barrier Hessian, is the exception, harmless at the starting μ0; so is a damped
+// direction, kCollapse, which solves B dx = rhs only approximately). Stopping rule: the gap
 // Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) — or below the effect of the dual
 // residual, once that has stopped falling — with the dual residual
 // r = c + Σ_k tr(F_k· X_k) − w_l + w_u small enough that its effect, estimated as
@@ -157,9 +158,16 @@ constexpr double kMaxMove = 1e3;
 // δ = 1e-14·max B_jj is ~45 u·max B_jj: directions with curvature below it are numerically null
 // in the assembled B. Damping every iteration instead moved the objective by 2.9e-6 relative at
 // r = 2048 (residual δ·dx spread over all 24598 variables) while the gap estimate said 9e-8,
-// so it is only the fallback; 0.05 (against 0.01: 36 iterations at r = 1024) triggers on no
-// benchmark row below r = 1024. When the damped direction goes no further, the plain direction
-// and a fresh factor of B are used (r = 4096: twice, 48 -> 44 iterations).
+// so it is only the fallback, and the stopping rule does not take its residual branch right
+// after a damped step (follow_path_pd). 0.05 (against 0.01: 36 iterations at r = 1024). Only
+// near the end of the path, gap <= sqrt(tolerance)·max(1, |cᵀx|), where the rounding floor is:
+// a collapse far from it is another matter — on the unit-test lipschitz family (κ_W = 1e4)
+// r = 256 collapsed at iteration 14, gap 4e-3, and with the damped direction there the run
+// stalled at a gap estimate of 2.3e-6 after 56 iterations instead of converging in 43 (with the
+// late-path condition alone it still stalled there, its late damped directions leaving a dual
+// residual 1500 times the tolerance in the gains near κ_W: hence the residual check where the
+// direction is chosen). Of the benchmark rows only r = 1024 and 4096 reach it. When the damped
+// direction is not kept, the plain direction and a fresh factor of B are used.
 constexpr double kCollapse = 0.05;
 constexpr double kDamping = 1e-14;
 
@@ -379,6 +387,8 @@ class CholmodSystem {
     }
     return x;
   }
+  /// A·x (the matrix as assembled).
+  Vec product(const Vec& x) { return multiply(x); }
 
  private:
   static constexpr int kRefinements = 2;
@@ -593,10 +603,13 @@ class Barrier {
   }
   Vec solve(const Vec& b) { return sys_.solve(b); }
   /// Refactorises the assembled (primal–dual) Newton matrix with δ = kDamping·max_j B_jj added to
-  /// its diagonal, for the factor only: solve() still refines against B itself. Directions of B
-  /// with curvature far below δ are those it cannot resolve (see kDamping); the damped factor
-  /// leaves them nearly unmoved, and the refinement restores the rest of B⁻¹ rhs. Keeps the
-  /// scale of a reused barrier matrix. False when even the damped matrix cannot be factorised.
+  /// its diagonal, for the factor only: solve() still refines against the matrix as assembled
+  /// (with any multiple of I an earlier factorize() had to add). Directions of B with curvature
+  /// far below δ are those it cannot resolve (see kDamping); the damped factor leaves them nearly
+  /// unmoved, and solve()'s two refinement steps recover the directions with curvature well above
+  /// δ (one with curvature λ keeps a relative error of about (δ/(λ + δ))³). Keeps the scale of a
+  /// reused barrier matrix and the regularized() flag. False when even the damped matrix cannot be
+  /// factorised.
   bool damp_factor() {
     double* vals = sys_.values();
     double top = 0.0;
@@ -609,17 +622,28 @@ class Barrier {
       vals[diag_pos_[j]] += delta;
     }
     const double scale = matrix_scale_;
+    const bool was_regularized = regularized_;
     const bool ok = factorize();
     matrix_scale_ = scale;
-    for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] = damp_diag_[j];  // exactly B again
+    regularized_ = regularized_ || was_regularized;
+    for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] = damp_diag_[j];  // the values as before, exactly
     damped_ = ok;
     return ok;
   }
-  /// Back from damp_factor to the factor of B as assembled (same scale).
+  /// The effect of the current direction's linear-system residual e = B dx − rhs on the gap
+  /// estimate, residual_term(e, x): after a full step the dual residual changes by e (B dx = rhs
+  /// is dual feasibility of the step). Costs one sparse product.
+  double direction_residual_term() {
+    const Vec e = matrix_scale_ * sys_.product(dx_) - rhs_;
+    return residual_term(e, x_);
+  }
+  /// Back from damp_factor to the factor of the matrix as assembled (same scale, same flags).
   bool undamp_factor() {
     const double scale = matrix_scale_;
+    const bool was_regularized = regularized_;
     const bool ok = factorize();
     matrix_scale_ = scale;
+    regularized_ = regularized_ || was_regularized;
     return ok;
   }
   /// The direction of this iteration came from damp_factor's factor (diagnostics).
@@ -808,6 +832,7 @@ class Barrier {
     }
     dx_ = solve(rhs);
     if (matrix_scale_ != 1.0) dx_ /= matrix_scale_;  // reuse_barrier_matrix: the factor is of B/μ0
+    rhs_ = std::move(rhs);
     if (!dx_.allFinite()) return false;
     direction_from_dx(sigma_mu, corrector);
     return dX_finite();
@@ -1438,6 +1463,7 @@ class Barrier {
   Vec x_;
   Vec g_;
   Vec dx_;  ///< current direction
+  Vec rhs_;  ///< the right-hand side dx_ solved for (direction_residual_term)
   bool regularized_ = false;
   bool damped_ = false;
   std::vector<double> damp_diag_;  ///< damp_factor: B's diagonal, restored after the factorisation
@@ -1505,7 +1531,7 @@ enum class PathOutcome { Converged, Stopped, Unbounded, IterationLimit, TimeLimi
 struct PathReport {
   PathOutcome outcome = PathOutcome::Converged;
   double t = 0.0;
-  double gap = kInf;    ///< m/t at the last completed centring (primal–dual: the gap bound)
+  double gap = kInf;    ///< m/t at the last completed centring (primal–dual: the gap estimate, a bound when r = 0)
   std::string converged_by;  ///< primal–dual Converged: which test passed, with its numbers
   std::string detail;
 };
@@ -1656,6 +1682,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
   double best_gap = kInf, best_res = kInf;
   int since_best = 0, certify_attempts = 0;
   double best_bound = kInf;
+  double prev_res_term = kInf;  // the residual term one iteration earlier
+  bool last_damped = false;     // the last step came from a damped factor (kCollapse)
   Barrier::PdState best;
   // On a stall or failure: back to the iterate with the smallest gap bound.
   auto give_up = [&](PathOutcome outcome, std::string detail) {
@@ -1698,11 +1726,18 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
     }
     const double target = run.settings.tolerance * std::max(1.0, std::abs(obj));
     // Converged once the bound is within the residual allowance and the complementarity is no
-    // longer what limits it: below the tolerance, or below the residual term (bound − gap), which
-    // at the rounding floor of r does not fall with the gap, so further iterations cannot lower
-    // the bound below it. Measured at r = 1024 (synthetic): bound 5.5e-7 after 45 iterations,
-    // against 9.3e-7 after 61 when the complementarity alone had to reach 1e-8.
-    if (bound <= kResidualSlack * target && gap <= std::max(target, bound - gap)) {
+    // longer what limits it: below the tolerance, or below the residual term (bound − gap) once
+    // that term has stopped falling (it is at least half what it was one iteration earlier: at
+    // the rounding floor of r it does not fall with the gap, so further iterations cannot lower
+    // the bound below it). Measured at r = 1024 (synthetic): bound 5.5e-7 after 45 iterations,
+    // against 9.3e-7 after 61 when the complementarity alone had to reach 1e-8. The residual
+    // branch is not taken in phase 1 (stop_after_step: there "converged" means no feasible point
+    // was reached) nor right after a damped step (kCollapse), whose residual δ·dx is spread over
+    // many variables, where the max-based residual term underestimates its effect.
+    const double res_term = bound - gap;
+    const bool residual_floor = !stop_after_step && !last_damped && res_term >= 0.5 * prev_res_term;
+    prev_res_term = res_term;
+    if (bound <= kResidualSlack * target && (gap <= target || (residual_floor && gap <= res_term))) {
       rep.outcome = PathOutcome::Converged;
       rep.converged_by = "gap tr(XZ) + w·slack = " + fmt(gap) +
                          (gap <= target ? " <= tolerance·max(1, |cᵀx|)" : " <= the dual-residual term") +
@@ -1755,18 +1790,28 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
     double ap = 0.0, ad = 0.0;
     bar.max_steps(ap, ad, 1.0 / kTau);
-    if (std::min(ap, ad) < kCollapse) {
-      // Step collapse (see kCollapse): the affine direction of the damped factor, if it goes
-      // further; the corrector then solves with the same factor.
+    if (std::min(ap, ad) < kCollapse && gap <= std::sqrt(run.settings.tolerance) * std::max(1.0, std::abs(obj))) {
+      // Step collapse near the end of the path (see kCollapse): the affine direction of the
+      // damped factor, if it goes further; the corrector then solves with the same factor.
       const double ap0 = ap, ad0 = ad;
       bar.keep_direction();
       bool better = false;
       if (bar.damp_factor() && bar.pd_direction(0.0, false)) {
         bar.max_steps(ap, ad, 1.0 / kTau);
-        better = std::min(ap, ad) > std::min(ap0, ad0);
+        // Kept only if it goes further and the dual residual it leaves (B dx − rhs, weighted as
+        // in the gap estimate) is within what the stopping rule accepts: measured on the
+        // unit-test lipschitz family at r = 256 (κ_W = 1e4, gains near 1e4), damped directions
+        // with 1.5e-5 there (1500·target) took the run from optimal in 43 iterations to a stall
+        // at a gap estimate of 1.3e-5; on the synthetic r = 1024 row they leave 9.5e-7 (70·target).
+        const double e = bar.direction_residual_term();
+        if (run.settings.verbose)
+          std::fprintf(stderr, "barrier %s (primal-dual):   damped affine direction: steps %.3e %.3e (plain %.3e %.3e), residual term %.3e\n",
+                       phase, ap, ad, ap0, ad0, e);
+        better = std::min(ap, ad) > std::min(ap0, ad0) && e <= kResidualSlack * target;
       }
-      if (!better) {  // the plain direction, and its factor for the corrector
-        if (bar.damped() && !bar.undamp_factor())
+      if (!better) {  // the plain direction, and its factor for the corrector (damp_factor
+                      // replaced it, also when its own factorisation failed)
+        if (!bar.undamp_factor())
           return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
         bar.restore_direction();
         ap = ap0;
@@ -1812,6 +1857,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
                    sigma, ap, ad, ap_aff, ad_aff, clo, chi, cw, cw >= 0 ? ip.blocks[cw].size : 0, int(bar.regularized()),
                    int(bar.damped()));
     }
+    last_damped = bar.damped();
     if (!(ap > kMinStep) || !bar.pd_update(ap, ad))
       return give_up(PathOutcome::Stalled, "primal-dual step vanished; best gap bound " + fmt(best_bound));
     ++run.iterations;
