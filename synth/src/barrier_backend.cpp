@@ -37,8 +37,8 @@
 // 2048 / 4096 (benchmark of 5a18561, synthetic family, κ_W = 10) for the same optimum, each
 // iteration costing about one structured assembly; r = 1024 took 61 there, on a rounding floor
 // of the dual residual (u·|B|·|dx| summed over the rules in the rows of P, with B ~ 1/μ on the
-// active blocks and dx large along the flat optimal face of P), 30 with the complementarity rule
-// and the damped direction (kCollapse), and r = 2048 / 4096 42 / 48.
+// active blocks and dx large along the flat optimal face of P), 31 with the complementarity rule
+// and the damped direction (kCollapse), and r = 2048 / 4096 42 / 45.
 // The primal method stays available ("primal"): its m/t needs no dual residual, and it is the
 // fallback when the primal–dual run fails far from the tolerance.
 //
@@ -154,7 +154,8 @@ constexpr double kMaxMove = 1e3;
 // synthetic r = 1024 row: |dx|∞ jumped from 0.14 to 504 at a gap of 3e-6 (max_j B_jj 1.7e9), the
 // step fell to 3e-4 even for the centring direction, and 13 iterations passed at a constant gap;
 // with the damped direction there the steps were 0.53/0.49 and the run took 30 iterations
-// instead of 45 (61 before the complementarity rule of follow_path_pd) to the same bound.
+// instead of 45 (61 before the complementarity rule of follow_path_pd; 31 with the safeguards
+// below).
 // δ = 1e-14·max B_jj is ~45 u·max B_jj: directions with curvature below it are numerically null
 // in the assembled B. Damping every iteration instead moved the objective by 2.9e-6 relative at
 // r = 2048 (residual δ·dx spread over all 24598 variables) while the gap estimate said 9e-8,
@@ -1650,7 +1651,9 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
 /// 20 iterations into a 42-iteration stall at the same objective. It stops when
 /// bound <= 100·tolerance·s, s = max(1, |cᵀx|), and the gap Σ tr(XZ) + Σ w·slack is at most
 /// max(tolerance·s, bound − gap): once the gap is below the residual term, which at the
-/// residual's rounding floor does not fall with it, more iterations cannot lower the bound. When
+/// residual's rounding floor does not fall with it, more iterations cannot lower the bound (that
+/// second branch only in phase 2, with the term at least half its previous value and the last step
+/// not damped). When
 /// only the residual term is too large it first tries an exact dual correction
 /// (Barrier::certified_gap). A plain relative residual test is not enough: with P or the gains
 /// near 1e4 a residual of 1e-8 moved the claimed optimum by 6e-6 relative on a reduced
