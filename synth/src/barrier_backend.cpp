@@ -388,8 +388,16 @@ class CholmodSystem {
     }
     return x;
   }
-  /// A·x (the matrix as assembled).
-  Vec product(const Vec& x) { return multiply(x); }
+  /// A·x with the symmetric A stored as its upper triangle.
+  Vec multiply(const Vec& x) {
+    ensure_dense();
+    permute_in(x, B_);
+    double one[2] = {1.0, 0.0}, zero[2] = {0.0, 0.0};
+    cholmod_sdmult(A_, 0, one, zero, B_, P_, &cm_);
+    Vec y(n_);
+    permute_out(P_, y);
+    return y;
+  }
 
  private:
   static constexpr int kRefinements = 2;
@@ -405,17 +413,6 @@ class CholmodSystem {
       permute_out(X_, x);
     }
     return x;
-  }
-
-  /// A·x with the symmetric A stored as its upper triangle.
-  Vec multiply(const Vec& x) {
-    ensure_dense();
-    permute_in(x, B_);
-    double one[2] = {1.0, 0.0}, zero[2] = {0.0, 0.0};
-    cholmod_sdmult(A_, 0, one, zero, B_, P_, &cm_);
-    Vec y(n_);
-    permute_out(P_, y);
-    return y;
   }
 
   /// to(P(i)) = from(i) and back.
@@ -617,17 +614,13 @@ class Barrier {
     for (int j = 0; j < ip_.nv; ++j) top = std::max(top, vals[diag_pos_[j]]);
     if (!(top > 0.0)) return false;
     const double delta = kDamping * top;
-    damp_diag_.resize(ip_.nv);
+    std::vector<double> diag(ip_.nv);
     for (int j = 0; j < ip_.nv; ++j) {
-      damp_diag_[j] = vals[diag_pos_[j]];
+      diag[j] = vals[diag_pos_[j]];
       vals[diag_pos_[j]] += delta;
     }
-    const double scale = matrix_scale_;
-    const bool was_regularized = regularized_;
-    const bool ok = factorize();
-    matrix_scale_ = scale;
-    regularized_ = regularized_ || was_regularized;
-    for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] = damp_diag_[j];  // the values as before, exactly
+    const bool ok = refactor();
+    for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] = diag[j];  // the values as before, exactly
     damped_ = ok;
     return ok;
   }
@@ -635,11 +628,14 @@ class Barrier {
   /// estimate, residual_term(e, x): after a full step the dual residual changes by e (B dx = rhs
   /// is dual feasibility of the step). Costs one sparse product.
   double direction_residual_term() {
-    const Vec e = matrix_scale_ * sys_.product(dx_) - rhs_;
+    const Vec e = matrix_scale_ * sys_.multiply(dx_) - rhs_;
     return residual_term(e, x_);
   }
   /// Back from damp_factor to the factor of the matrix as assembled (same scale, same flags).
-  bool undamp_factor() {
+  bool undamp_factor() { return refactor(); }
+  /// factorize() of the values as they are, keeping the scale of a reused barrier matrix and the
+  /// regularized() flag (damp_factor, undamp_factor).
+  bool refactor() {
     const double scale = matrix_scale_;
     const bool was_regularized = regularized_;
     const bool ok = factorize();
@@ -1467,7 +1463,6 @@ class Barrier {
   Vec rhs_;  ///< the right-hand side dx_ solved for (direction_residual_term)
   bool regularized_ = false;
   bool damped_ = false;
-  std::vector<double> damp_diag_;  ///< damp_factor: B's diagonal, restored after the factorisation
   long factor_generation_ = 0;
   double matrix_scale_ = 1.0;  ///< the factorised matrix is B / matrix_scale_ (reuse_barrier_matrix)
   Vec p_;

@@ -531,7 +531,8 @@ TEST_CASE("barrier: structured lipschitz max-beta family (build_formulation)", "
 TEST_CASE("barrier: the primal-dual Optimal message names the test that stopped it, and its numbers hold",
           "[unit][barrier]") {
   // follow_path_pd stops when the gap estimate B (complementarity G plus the dual-residual term)
-  // is <= 100·tol·s, s = max(1, |cᵀx|), and G <= max(tol·s, B − G); the message quotes G and B.
+  // is <= 100·tol·s, s = max(1, |cᵀx|), and G <= tol·s or (phase 2, the residual term at its
+  // floor, no damped step just before) G <= B − G; the message quotes G and B.
   // These checks are of the message's consistency with that rule (r = 16 and 64 stop on G <= tol·s;
   // the residual branch is reached only at r >= 2048 of the benchmark family). The numbers are
   // printed with 6 significant digits: comparisons allow 1e-5 relative.
