@@ -66,7 +66,7 @@ struct Row {
   int vars = 0;
   int blocks = 0;
   std::uint64_t seed = 0;         ///< synthetic family seed (0 for the FJRM rows)
-  std::string session;            ///< date and load of the run that measured the row
+  std::string session;            ///< session_label of the run that measured the row
   double bound_p = 1e4;           ///< P <= bound_p I (<= 0: none)
   double bound_w = 1e4;           ///< ||W_i|| <= bound_w (<= 0: none)
   double baseline_rss_mb = 0.0;  ///< peak RSS of a child that only loads the model
@@ -89,6 +89,8 @@ struct Machine {
 };
 
 Machine read_machine(const std::string& source_dir);
+/// The session label a run stamps on the rows it measures (Row::session): date, load and commit.
+std::string session_label(const Machine& m);
 
 double rel_diff(double a, double b);
 double median(std::vector<double> v);

@@ -324,7 +324,7 @@ int bench_main(int argc, char** argv) {
     for (const auto& j : nlohmann::json::parse(in)) previous.push_back(row_from_json(j));
     std::cerr << "tsobs_bench: --resume: " << previous.size() << " row(s) in " << rows_json << "\n";
   }
-  const std::string session = machine.date + " (load " + machine.load_start + ")";
+  const std::string session = session_label(machine);
   const std::vector<std::string> all_solvers = [&] {
     std::vector<std::string> v = opt.backends;
     v.insert(v.end(), opt.references.begin(), opt.references.end());

@@ -307,8 +307,10 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
   os << "- Elapsed: " << g(elapsed_s, 4) << " s (this session)\n";
   std::map<std::string, std::vector<std::string>> sessions;
   for (const Row& row : rows) sessions[row.session].push_back(row.label());
-  if (sessions.size() > 1) {
-    os << "- Rows were measured in " << sessions.size() << " sessions (--resume), same machine:\n";
+  // Also when every row was reused from one earlier session: the date, load and commit above are
+  // this run's, not those of the measurements.
+  if (sessions.size() > 1 || (sessions.size() == 1 && sessions.begin()->first != session_label(m))) {
+    os << "- Rows were measured in " << sessions.size() << " session(s) (--resume), same machine:\n";
     for (const auto& [when, which] : sessions) {
       os << "  - " << when << ": ";
       for (std::size_t i = 0; i < which.size(); ++i) os << (i ? ", " : "") << which[i];
@@ -379,7 +381,25 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       for (const auto& s : r1024->solvers)
         if (!s.reference && !s.skipped && s.counts && (!best || med(s, "t_total") < med(*best, "t_total"))) best = &s;
       const SolverRecord* fr2 = fastest_reference(*r1024);
-      if (!fr2) os << "no reference reported optimal.\n";
+      if (!fr2) {
+        os << "no reference reported optimal, so the row cannot count (rule above) and the target is not met.";
+        // What the run did measure, for information: the fastest reference that finished with an
+        // objective, against the fastest tsobs backend that reported optimal.
+        const SolverRecord* any_ref = nullptr;
+        const SolverRecord* any_best = nullptr;
+        for (const auto& s : r1024->solvers) {
+          if (s.skipped || !std::isfinite(s.objective())) continue;
+          if (s.reference && (!any_ref || med(s, "t_total") < med(*any_ref, "t_total"))) any_ref = &s;
+          if (!s.reference && s.optimal() && (!any_best || med(s, "t_total") < med(*any_best, "t_total"))) any_best = &s;
+        }
+        if (any_ref && any_best)
+          os << " For information only: the fastest reference to finish, " << any_ref->solver << " (status "
+             << any_ref->status() << ", raw " << jstr(any_ref->rep, "raw_status") << "), took " << secs(med(*any_ref, "t_total"))
+             << " s end to end with an objective within " << g(rel_diff(any_ref->objective(), any_best->objective()), 2)
+             << " relative of " << any_best->solver << "'s, which took " << secs(med(*any_best, "t_total")) << " s: "
+             << g(med(*any_ref, "t_total") / med(*any_best, "t_total"), 3) << "x.";
+        os << "\n";
+      }
       else if (!best) os << "no tsobs backend matched the references (row does not count).\n";
       else {
         const double ratio = med(*fr2, "t_total") / med(*best, "t_total");
@@ -460,6 +480,10 @@ double SolverRecord::objective() const { return jnum(rep, "objective"); }
 
 std::string Row::label() const {
   return family == "synthetic" ? "synthetic r=" + std::to_string(rules) : family;
+}
+
+std::string session_label(const Machine& m) {
+  return m.date + " (load " + m.load_start + ", commit " + m.commit + ")";
 }
 
 double rel_diff(double a, double b) {
