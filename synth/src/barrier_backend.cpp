@@ -83,6 +83,7 @@
 #include <functional>
 #include <limits>
 #include <new>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -178,6 +179,34 @@ struct Entry {
   double value;
 };
 
+/// The entries of a block's coefficient matrices, one list per local variable, stored in one
+/// contiguous array per block: every pass over the blocks (dual residual, directions, Newton
+/// matrix, update) reads all lists of a block in turn, and with one heap vector per list those
+/// reads were scattered over the heap.
+class EntryLists {
+ public:
+  EntryLists() = default;
+  explicit EntryLists(const std::vector<std::vector<Entry>>& lists) {
+    start_.reserve(lists.size() + 1);
+    start_.push_back(0);
+    std::size_t total = 0;
+    for (const auto& l : lists) total += l.size();
+    data_.reserve(total);
+    for (const auto& l : lists) {
+      data_.insert(data_.end(), l.begin(), l.end());
+      start_.push_back(data_.size());
+    }
+  }
+  std::span<const Entry> operator[](std::size_t a) const {
+    return {data_.data() + start_[a], data_.data() + start_[a + 1]};
+  }
+  std::size_t size() const { return start_.empty() ? 0 : start_.size() - 1; }
+
+ private:
+  std::vector<Entry> data_;
+  std::vector<std::size_t> start_;
+};
+
 /// One term e_s g_sᵀ + g_s e_sᵀ of a coefficient matrix (IBlock::cover); g_s sparse.
 struct CoverTerm {
   int s;
@@ -189,7 +218,7 @@ struct CoverTerm {
 /// empty when 3·(terms) >= n: then H = L⁻¹ F R costs fewer operations as a dense product (n³)
 /// than as the terms' 3n² each. The coefficients of P in a lipschitz rule block have 2 terms and
 /// those of W one (F_W = −(e_a c_bᵀ + c_b e_aᵀ)), γ's identity block needs n/2: dense.
-std::vector<CoverTerm> low_rank_form(const std::vector<Entry>& F, int n) {
+std::vector<CoverTerm> low_rank_form(std::span<const Entry> F, int n) {
   std::vector<CoverTerm> out;
   std::vector<char> covered(F.size(), 0);
   std::vector<int> count(n);
@@ -230,7 +259,7 @@ struct IBlock {
   int original = -1;            ///< index in Problem::blocks
   Mat Z0;                       ///< −F_0 − εI − Σ_{excluded j} x_j F_j, lower triangle
   std::vector<int> vars;        ///< internal variable indices, ascending
-  std::vector<std::vector<Entry>> F;  ///< per local variable: M-coefficients, row >= col
+  EntryLists F;                 ///< per local variable: M-coefficients, row >= col
   /// Per local variable, F written as Σ_s (e_s g_sᵀ + g_s e_sᵀ) over a few pivot indices s (a
   /// cover of its entries), or empty when that form would cost more than the dense one
   /// (gram_kernel, low_rank_form).
@@ -284,18 +313,19 @@ IProblem build_internal(const Problem& pb, const std::vector<int>& to_internal, 
     std::sort(ib.vars.begin(), ib.vars.end());
     ib.vars.erase(std::unique(ib.vars.begin(), ib.vars.end()), ib.vars.end());
     for (std::size_t a = 0; a < ib.vars.size(); ++a) local[ib.vars[a]] = static_cast<int>(a);
-    ib.F.resize(ib.vars.size());
+    std::vector<std::vector<Entry>> lists(ib.vars.size());
     for (const Coef& cf : b.coefs) {
       const int v = cf.var < 0 ? -1 : to_internal[cf.var];
       if (v >= 0) {
-        ib.F[local[v]].push_back({cf.row, cf.col, cf.value});
+        lists[local[v]].push_back({cf.row, cf.col, cf.value});
       } else {
         const double xv = cf.var < 0 ? 1.0 : x_full(cf.var);
         ib.Z0(cf.row, cf.col) -= xv * cf.value;
       }
     }
     if (with_s)
-      for (int i = 0; i < b.size; ++i) ib.F[local[s_var]].push_back({i, i, -1.0});
+      for (int i = 0; i < b.size; ++i) lists[local[s_var]].push_back({i, i, -1.0});
+    ib.F = EntryLists(lists);
     ib.cover.resize(ib.F.size());
     for (std::size_t a = 0; a < ib.F.size(); ++a) ib.cover[a] = low_rank_form(ib.F[a], b.size);
     for (int v : ib.vars) local[v] = -1;
@@ -1157,7 +1187,7 @@ class Barrier {
   }
 
   /// tr(F T) for F given by its lower entries (symmetric) and any square T.
-  static double trace_product(const std::vector<Entry>& F, const Mat& T) {
+  static double trace_product(std::span<const Entry> F, const Mat& T) {
     double s = 0.0;
     for (const Entry& e : F) s += e.value * (e.row == e.col ? T(e.row, e.row) : T(e.row, e.col) + T(e.col, e.row));
     return s;
@@ -1445,8 +1475,13 @@ class Barrier {
   const IProblem& ip_;
   CholmodSystem sys_;
   std::vector<BlockWork> work_;
-  std::vector<double> g_buf_;
-  std::vector<double> gt_buf_;
+  // Eigen's alignment (not malloc's 16 bytes): the kernels map these buffers as matrices, and
+  // Eigen's vectorised products and reductions split their loops at the first aligned element,
+  // so with malloc's alignment the rounding, and with it the iterates, depended on where the heap
+  // happened to put them (measured: an unrelated change of allocations moved the gap estimate
+  // of the FJRM row in its 4th digit at the end of the path).
+  std::vector<double, Eigen::aligned_allocator<double>> g_buf_;
+  std::vector<double, Eigen::aligned_allocator<double>> gt_buf_;
   std::vector<int> diag_pos_;
   std::vector<int> identity_cols_;
   std::vector<int> all_vars_;
