@@ -154,7 +154,8 @@ nlohmann::json row_to_json(const Row& row) {
   nlohmann::json j = {{"family", row.family},   {"rules", row.rules},     {"premises", row.premises},
                       {"bound_p", row.bound_p}, {"bound_w", row.bound_w}, {"seed", row.seed},
                       {"baseline_rss_mb", row.baseline_rss_mb}, {"pass_time_s", row.pass_time_s},
-                      {"session", row.session}, {"solvers", nlohmann::json::array()}};
+                      {"session", row.session}, {"other_cores", row.other_cores},
+                      {"solvers", nlohmann::json::array()}};
   for (const auto& s : row.solvers) {
     nlohmann::json js = {{"solver", s.solver}, {"reference", s.reference}, {"skipped", s.skipped},
                          {"skip_reason", s.skip_reason}, {"runs", nlohmann::json::array()}};
@@ -176,6 +177,7 @@ Row row_from_json(const nlohmann::json& j) {
   row.baseline_rss_mb = j.at("baseline_rss_mb").get<double>();
   row.pass_time_s = j.at("pass_time_s").get<double>();
   row.session = j.at("session").get<std::string>();
+  row.other_cores = j.value("other_cores", -1.0);  // absent in rows of older runs
   for (const auto& js : j.at("solvers")) {
     SolverRecord s;
     s.solver = js.at("solver").get<std::string>();
@@ -404,6 +406,7 @@ int bench_main(int argc, char** argv) {
     }
 
     const auto t_row = Clock::now();
+    const double busy0 = machine_busy_s(), own0 = own_cpu_s();
     for (int k = 0; k < opt.repeats; ++k) {
       for (auto& rec : row.solvers) {
         if (rec.skipped) continue;
@@ -423,6 +426,11 @@ int bench_main(int argc, char** argv) {
       }
     }
     row.pass_time_s = since(t_row) / opt.repeats;
+    {
+      const double wall = since(t_row);
+      const double other = (machine_busy_s() - busy0) - (own_cpu_s() - own0);
+      if (std::isfinite(other) && wall > 0.0) row.other_cores = std::max(0.0, other / wall);
+    }
     finalize_row(row, dropped);
     rows.push_back(std::move(row));
     const Row& done = rows.back();

@@ -3,6 +3,7 @@
 #include "bench.hpp"
 #include "families.hpp"
 
+#include <sys/resource.h>
 #include <sys/utsname.h>
 #include <unistd.h>
 
@@ -297,11 +298,33 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       }
   double load1 = std::atof(m.load_start.c_str());
   const double rmed = ratio.empty() ? kNaN : median(ratio);
-  if (load1 > 0.5 * m.nproc || (std::isfinite(rmed) && rmed < 0.8))
-    os << "- **Loaded machine**: other jobs were running (load " << m.load_start << " on " << m.nproc
-       << " cores); the median CPU/wall ratio of the runs longer than 0.5 s was " << g(rmed, 2)
-       << ", so wall times are inflated by roughly 1/ratio against an idle machine. Compare solvers within the run, "
-          "not against numbers from other machines.\n";
+  // Other processes' CPU during the measurements (Row::other_cores), weighted by each row's time:
+  // the load average at the start also counts jobs that ended just before the run.
+  double other_sum = 0.0, other_wall = 0.0, other_max = 0.0;
+  std::string other_max_row;
+  for (const Row& row : rows) {
+    if (row.other_cores < 0.0) continue;
+    other_sum += row.other_cores * row.pass_time_s;
+    other_wall += row.pass_time_s;
+    if (row.pass_time_s >= 1.0 && row.other_cores > other_max) {  // /proc/stat counts in 10 ms ticks
+      other_max = row.other_cores;
+      other_max_row = row.label();
+    }
+  }
+  const bool measured = other_wall > 0.0;
+  const double other_mean = measured ? other_sum / other_wall : kNaN;
+  if (measured)
+    os << "- CPU used by other processes during the measurements (/proc/stat less this benchmark's own): mean "
+       << g(other_mean, 2) << " cores" << (other_max_row.empty() ? "" : ", most " + g(other_max, 2) + " (" + other_max_row + ")")
+       << "\n";
+  const bool loaded = measured ? other_mean > 0.2 : load1 > 0.5 * m.nproc;
+  if (loaded || (std::isfinite(rmed) && rmed < 0.8))
+    os << "- **Loaded machine**: other jobs were running ("
+       << (measured ? "mean " + g(other_mean, 2) + " cores of other processes" : "load " + m.load_start) << " on "
+       << m.nproc << " cores); the median CPU/wall ratio of the runs longer than 0.5 s was " << g(rmed, 2)
+       << ", so wall times may be inflated against an idle machine (by roughly 1/ratio when the ratio is below 1, "
+          "and by contention for memory and caches when it is not). Compare solvers within the run, not against "
+          "numbers from other machines.\n";
   else if (std::isfinite(rmed))
     os << "- Median CPU/wall ratio of the runs longer than 0.5 s: " << g(rmed, 2) << "\n";
   os << "- Elapsed: " << g(elapsed_s, 4) << " s (this session)\n";
@@ -480,6 +503,29 @@ double SolverRecord::objective() const { return jnum(rep, "objective"); }
 
 std::string Row::label() const {
   return family == "synthetic" ? "synthetic r=" + std::to_string(rules) : family;
+}
+
+double machine_busy_s() {
+  std::istringstream is(read_all("/proc/stat"));
+  std::string cpu;
+  is >> cpu;
+  if (cpu != "cpu") return kNaN;
+  // user nice system idle iowait irq softirq steal: busy = all but idle and iowait.
+  double f[8] = {0};
+  for (double& v : f)
+    if (!(is >> v)) return kNaN;
+  const double tick = static_cast<double>(sysconf(_SC_CLK_TCK));
+  return (f[0] + f[1] + f[2] + f[5] + f[6] + f[7]) / tick;
+}
+
+double own_cpu_s() {
+  double t = 0.0;
+  for (int who : {RUSAGE_SELF, RUSAGE_CHILDREN}) {
+    rusage ru{};
+    if (getrusage(who, &ru) != 0) return kNaN;
+    t += ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+  }
+  return t;
 }
 
 std::string session_label(const Machine& m) {
