@@ -25,6 +25,13 @@ struct Options {
   double time_limit_s = 300.0;  ///< per solve (backend or reference solver)
   double row_limit_s = 300.0;   ///< stop growing r when the continuing solvers took longer on a row
   double single_above_s = 120.0;  ///< a run whose first repeat took longer is not repeated
+  /// A run whose first repeat took less than short_below_s is repeated short_repeats times: at
+  /// 20 ms one disturbed repeat in three moved the FJRM paper16 median by half (measured: the
+  /// barrier's three runs took 0.0195, 0.0293 and 0.0391 s), and eleven cost well under a second.
+  int short_repeats = 11;
+  double short_below_s = 1.0;
+  /// "median of 3 repeats (11 for runs under 1 s)" for the reports.
+  std::string repeats_text() const;
   int ipopt_max_rules = 256;
   int nlopt_max_rules = 16;
   int csdp_max_rules = 256;

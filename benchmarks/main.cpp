@@ -229,6 +229,11 @@ int bench_main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--single-above", opt.single_above_s, "Do not repeat a run whose first repeat took longer [s]")
       ->check(CLI::PositiveNumber);
+  auto* sr = app.add_option("--short-repeats", opt.short_repeats,
+                            "Repeats of a run whose first repeat took less than --short-below (median reported)")
+                 ->check(CLI::PositiveNumber);
+  app.add_option("--short-below", opt.short_below_s, "End-to-end time below which a run counts as short [s]")
+      ->check(CLI::PositiveNumber);
   auto* il = app.add_option("--ipopt-max-rules", opt.ipopt_max_rules, "Run ipopt only up to this r (MUMPS runs out of memory at 1024, DESIGN.md §4)");
   auto* nl = app.add_option("--nlopt-max-rules", opt.nlopt_max_rules, "Run nlopt only up to this r");
   app.add_option("--csdp-max-rules", opt.csdp_max_rules, "Run CSDP only up to this r (dense Schur complement)");
@@ -273,6 +278,7 @@ int bench_main(int argc, char** argv) {
     if (mr->count() == 0) opt.max_rules = 64;
     opt.max_rules = std::min(opt.max_rules, 64);
     if (rp->count() == 0) opt.repeats = 1;
+    if (sr->count() == 0) opt.short_repeats = 1;
     if (tl->count() == 0) opt.time_limit_s = 10.0;
     if (il->count() == 0) opt.ipopt_max_rules = 8;
     if (nl->count() == 0) opt.nlopt_max_rules = 4;
@@ -407,9 +413,15 @@ int bench_main(int argc, char** argv) {
 
     const auto t_row = Clock::now();
     const double busy0 = machine_busy_s(), own0 = own_cpu_s();
-    for (int k = 0; k < opt.repeats; ++k) {
+    // The passes beyond --repeats run only the short runs (--short-repeats, --short-below), still
+    // interleaved with each other, so that a disturbance hits the solvers of the row alike.
+    const int passes = std::max(opt.repeats, opt.short_repeats);
+    for (int k = 0; k < passes; ++k) {
       for (auto& rec : row.solvers) {
         if (rec.skipped) continue;
+        if (k >= opt.repeats &&
+            !(!rec.runs.empty() && rec.runs.front().result.value("t_total", opt.short_below_s) < opt.short_below_s))
+          continue;
         // A time limit is not worth repeating (the median would be the limit again), nor is a run
         // longer than --single-above (budget: the repeats are for the noise of short runs).
         if (!rec.runs.empty() && is_time_limit(rec.runs.back().result.value("status", ""))) continue;

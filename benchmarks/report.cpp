@@ -211,6 +211,7 @@ std::string write_plots(const Options& opt, const std::vector<Row>& rows) {
     const char* what = k == 0 ? "end to end (model in -> verified gains out)" : "solve only";
     gp << "set output '" << png << "'\nset ylabel 'time [s], " << what << "'\n"
        << "set title 'lipschitz max-beta, synthetic family n = 6, p_out = 2, median of " << opt.repeats
+       << (opt.short_repeats > opt.repeats ? "-" + std::to_string(opt.short_repeats) : std::string()) << " repeats"
        << "; filled = optimal, open = finished not optimal'\nplot ";
     for (std::size_t i = 0; i < with_data.size(); ++i) {
       const std::string col = std::to_string(k == 0 ? 2 : 3), lc = " lc " + std::to_string(i + 1);
@@ -239,7 +240,7 @@ std::string status_cell(const SolverRecord& s) {
 void write_profile(const Options& opt, const Machine& m, const std::vector<Row>& rows) {
   std::ofstream os(opt.out_dir + "/profile.md");
   os << "# Where the time goes\n\n"
-     << "Stage timings, median of " << opt.repeats << " run(s), measured inside the child process of each run "
+     << "Stage timings, " << opt.repeats_text() << ", measured inside the child process of each run "
      << "(" << m.date << ", " << m.cpu << ", " << m.nproc << " cores" << (m.load_start.empty() ? "" : ", load " + m.load_start)
      << "). Stages: **model** = load and validate the model file; **build** = formulation assembly "
         "(build_formulation; DesignRun::build_time_s); **export** = write the .dat-s (references only); "
@@ -361,8 +362,8 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
         "**End to end** is that whole path; **solve** is the backend's solve (for references: the solver process, "
         "including its start-up and file read; reading its output back is in the end to end only). Peak RSS is wait4's ru_maxrss of the child (for references: the "
         "larger of the child and the solver process); a child that only loads the model peaks at the baseline "
-        "column of results.csv. Each cell is the median of " << opt.repeats << " repeat(s) (a run that hit its time "
-        "limit is not repeated). Per-solve time limit: " << opt.time_limit_s << " s. A row **counts** (column) for "
+        "column of results.csv. Each cell is the " << opt.repeats_text() << "; a run that hit its time "
+        "limit is not repeated, nor one whose first repeat took longer than " << g(opt.single_above_s, 3) << " s. Per-solve time limit: " << opt.time_limit_s << " s. A row **counts** (column) for "
         "a solver when at least one reference reports optimal, the solver's objective agrees with one to "
         << sci(kAgreeTol) << " relative (|a-b|/max(|a|,|b|)), and all references that report optimal agree with "
         "each other to the same tolerance.\n\n";
@@ -525,6 +526,13 @@ double own_cpu_s() {
     if (getrusage(who, &ru) != 0) return kNaN;
     t += ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
   }
+  return t;
+}
+
+std::string Options::repeats_text() const {
+  std::string t = "median of " + std::to_string(repeats) + " repeat(s)";
+  if (short_repeats > repeats)
+    t += " (" + std::to_string(short_repeats) + " for a run whose first repeat took under " + g(short_below_s, 3) + " s)";
   return t;
 }
 
