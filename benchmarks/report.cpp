@@ -211,8 +211,8 @@ std::string write_plots(const Options& opt, const std::vector<Row>& rows) {
     const char* what = k == 0 ? "end to end (model in -> verified gains out)" : "solve only";
     gp << "set output '" << png << "'\nset ylabel 'time [s], " << what << "'\n"
        << "set title 'lipschitz max-beta, synthetic family n = 6, p_out = 2, median of " << opt.repeats
-       << (opt.short_repeats > opt.repeats ? "-" + std::to_string(opt.short_repeats) : std::string()) << " repeats"
-       << "; filled = optimal, open = finished not optimal'\nplot ";
+       << (opt.short_repeats > opt.repeats ? "-" + std::to_string(opt.short_repeats) : std::string())
+       << " runs; filled = optimal, open = not optimal'\nplot ";
     for (std::size_t i = 0; i < with_data.size(); ++i) {
       const std::string col = std::to_string(k == 0 ? 2 : 3), lc = " lc " + std::to_string(i + 1);
       const bool opt_pts = with_opt.count(with_data[i]) > 0;
