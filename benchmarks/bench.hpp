@@ -77,10 +77,11 @@ struct Row {
   double bound_p = 1e4;           ///< P <= bound_p I (<= 0: none)
   double bound_w = 1e4;           ///< ||W_i|| <= bound_w (<= 0: none)
   double baseline_rss_mb = 0.0;  ///< peak RSS of a child that only loads the model
-  double pass_time_s = 0.0;      ///< wall time of one pass over the row's solvers (mean over repeats)
+  double pass_time_s = 0.0;      ///< wall time of the row's measurements / --repeats (the extra
+                                 ///< passes of --short-repeats add only runs under --short-below)
   /// CPU used by other processes while the row was measured, in cores: the machine's busy time
-  /// (/proc/stat) less the benchmark's own and its children's, over the row's wall time
-  /// (< 0: not measured, rows of older runs).
+  /// (/proc/stat, with the hypervisor's steal) less the benchmark's own and its children's, over
+  /// the row's wall time (< 0: not measured, rows of older runs).
   double other_cores = -1.0;
   std::vector<SolverRecord> solvers;
   bool refs_agree = true;
@@ -100,7 +101,9 @@ struct Machine {
 };
 
 Machine read_machine(const std::string& source_dir);
-/// CPU seconds the whole machine has been busy (/proc/stat, all cores; NaN when unreadable),
+/// CPU seconds the whole machine has been busy (/proc/stat, all cores, steal included: time the
+/// hypervisor gave to other guests is as unavailable to the runs as another process's; NaN when
+/// unreadable),
 /// and the CPU seconds of this process and its waited-for children.
 double machine_busy_s();
 double own_cpu_s();

@@ -315,7 +315,8 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
   const bool measured = other_wall > 0.0;
   const double other_mean = measured ? other_sum / other_wall : kNaN;
   if (measured)
-    os << "- CPU used by other processes during the measurements (/proc/stat less this benchmark's own): mean "
+    os << "- CPU used by other processes during the measurements (/proc/stat busy and steal time less this "
+          "benchmark's own): mean "
        << g(other_mean, 2) << " cores" << (other_max_row.empty() ? "" : ", most " + g(other_max, 2) + " (" + other_max_row + ")")
        << "\n";
   const bool loaded = measured ? other_mean > 0.2 : load1 > 0.5 * m.nproc;
@@ -511,7 +512,8 @@ double machine_busy_s() {
   std::string cpu;
   is >> cpu;
   if (cpu != "cpu") return kNaN;
-  // user nice system idle iowait irq softirq steal: busy = all but idle and iowait.
+  // user nice system idle iowait irq softirq steal: busy = all but idle and iowait (steal: the
+  // hypervisor ran other guests; as unavailable to the runs as another process's time).
   double f[8] = {0};
   for (double& v : f)
     if (!(is >> v)) return kNaN;
