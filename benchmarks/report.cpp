@@ -137,12 +137,18 @@ const SolverRecord* find(const Row& row, const std::string& solver) {
   return nullptr;
 }
 
-/// The fastest reference that reported optimal on a row (end to end), or null.
-const SolverRecord* fastest_reference(const Row& row) {
+/// The fastest (end to end) solver on a row that was run and satisfies `pick`, or null.
+template <class Pick>
+const SolverRecord* fastest(const Row& row, Pick pick) {
   const SolverRecord* best = nullptr;
   for (const auto& s : row.solvers)
-    if (s.reference && !s.skipped && s.optimal() && (!best || med(s, "t_total") < med(*best, "t_total"))) best = &s;
+    if (!s.skipped && pick(s) && (!best || med(s, "t_total") < med(*best, "t_total"))) best = &s;
   return best;
+}
+
+/// The fastest reference that reported optimal on a row (end to end), or null.
+const SolverRecord* fastest_reference(const Row& row) {
+  return fastest(row, [](const SolverRecord& s) { return s.reference && s.optimal(); });
 }
 
 void write_csv(const Options& opt, const std::vector<Row>& rows) {
@@ -402,21 +408,16 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
     os << "2. r = 1024: fastest tsobs backend >= 5x faster than the fastest reference (end to end): ";
     if (!r1024) os << "r = 1024 not run.\n";
     else {
-      const SolverRecord* best = nullptr;
-      for (const auto& s : r1024->solvers)
-        if (!s.reference && !s.skipped && s.counts && (!best || med(s, "t_total") < med(*best, "t_total"))) best = &s;
+      const SolverRecord* best = fastest(*r1024, [](const SolverRecord& s) { return !s.reference && s.counts; });
       const SolverRecord* fr2 = fastest_reference(*r1024);
       if (!fr2) {
         os << "no reference reported optimal, so the row cannot count (rule above) and the target is not met.";
         // What the run did measure, for information: the fastest reference that finished with an
         // objective, against the fastest tsobs backend that reported optimal.
-        const SolverRecord* any_ref = nullptr;
-        const SolverRecord* any_best = nullptr;
-        for (const auto& s : r1024->solvers) {
-          if (s.skipped || !std::isfinite(s.objective())) continue;
-          if (s.reference && (!any_ref || med(s, "t_total") < med(*any_ref, "t_total"))) any_ref = &s;
-          if (!s.reference && s.optimal() && (!any_best || med(s, "t_total") < med(*any_best, "t_total"))) any_best = &s;
-        }
+        const SolverRecord* any_ref =
+            fastest(*r1024, [](const SolverRecord& s) { return s.reference && std::isfinite(s.objective()); });
+        const SolverRecord* any_best = fastest(
+            *r1024, [](const SolverRecord& s) { return !s.reference && s.optimal() && std::isfinite(s.objective()); });
         if (any_ref && any_best)
           os << " For information only: the fastest reference to finish, " << any_ref->solver << " (status "
              << any_ref->status() << ", raw " << jstr(any_ref->rep, "raw_status") << "), took " << secs(med(*any_ref, "t_total"))
