@@ -90,9 +90,11 @@ struct Fit {
   int r_lo = 0, r_hi = 0;
   double it_lo = kNaN, it_hi = kNaN;
 };
-/// per_iteration: t / iterations (runs that report an iteration count only), which separates the
-/// cost of one Newton step from the growth of the iteration count.
-Fit fit_slope(const std::vector<Row>& rows, const std::string& solver, const char* key, bool per_iteration = false) {
+/// The quantity fitted against r: a median time (key), that time per iteration (runs that report
+/// an iteration count only: it separates the cost of one Newton step from the growth of the
+/// iteration count), or the peak memory above the row's baseline.
+enum class FitOf { Time, TimePerIteration, Memory };
+Fit fit_slope(const std::vector<Row>& rows, const std::string& solver, const char* key, FitOf of = FitOf::Time) {
   std::vector<double> x, y;
   Fit f;
   for (const Row& row : rows) {
@@ -100,8 +102,8 @@ Fit fit_slope(const std::vector<Row>& rows, const std::string& solver, const cha
     for (const SolverRecord& s : row.solvers) {
       if (s.solver != solver || s.skipped || !s.optimal()) continue;
       const double iterations = jnum(s.rep, "iterations");
-      double t = med(s, key);
-      if (per_iteration) t /= iterations;
+      double t = of == FitOf::Memory ? s.max_rss_mb - row.baseline_rss_mb : med(s, key);
+      if (of == FitOf::TimePerIteration) t /= iterations;
       if (!(t > 0) || !std::isfinite(t)) continue;
       x.push_back(std::log(row.rules));
       y.push_back(std::log(t));
@@ -244,10 +246,29 @@ std::string status_cell(const SolverRecord& s) {
 }
 
 void write_profile(const Options& opt, const Machine& m, const std::vector<Row>& rows) {
+  auto wanted = [](const Row& row) {
+    return (row.family == "synthetic" && (row.rules == 16 || row.rules == 1024)) || row.family == "fjrm-paper16";
+  };
+  // When the rows come from an earlier session (--resume), name that session, not this run's date.
+  std::set<std::string> sessions;
+  for (const Row& row : rows)
+    if (wanted(row)) sessions.insert(row.session);
+  std::string when;
+  if (sessions.empty() || (sessions.size() == 1 && *sessions.begin() == session_label(m)))
+    when = m.date + ", " + m.cpu + ", " + std::to_string(m.nproc) + " cores" +
+           (m.load_start.empty() ? "" : ", load " + m.load_start);
+  else {
+    when = "rows measured ";
+    bool first = true;
+    for (const std::string& sl : sessions) {
+      when += (first ? "" : "; ") + sl;
+      first = false;
+    }
+    when += " (--resume), " + m.cpu + ", " + std::to_string(m.nproc) + " cores";
+  }
   std::ofstream os(opt.out_dir + "/profile.md");
   os << "# Where the time goes\n\n"
-     << "Stage timings, " << opt.repeats_text() << ", measured inside the child process of each run "
-     << "(" << m.date << ", " << m.cpu << ", " << m.nproc << " cores" << (m.load_start.empty() ? "" : ", load " + m.load_start)
+     << "Stage timings, " << opt.repeats_text() << ", measured inside the child process of each run (" << when
      << "). Stages: **model** = load and validate the model file; **build** = formulation assembly "
         "(build_formulation; DesignRun::build_time_s); **export** = write the .dat-s (references only); "
         "**solve** = DesignRun::solve_time_s for the tsobs backends, the whole solver process for the references "
@@ -260,8 +281,7 @@ void write_profile(const Options& opt, const Machine& m, const std::vector<Row>&
         "(verified designs only).\n\n";
   bool any = false;
   for (const Row& row : rows) {
-    const bool wanted = (row.family == "synthetic" && (row.rules == 16 || row.rules == 1024)) || row.family == "fjrm-paper16";
-    if (!wanted) continue;
+    if (!wanted(row)) continue;
     any = true;
     os << "## " << row.label() << " (" << row.vars << " variables, " << row.blocks << " blocks)\n\n"
        << "| solver | status | model | build | export | solve | (factor) | parse | recover | gains | certify | write | "
@@ -435,19 +455,40 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
            << g(med(*fr2, "t_solve") / med(*best, "t_solve"), 3) << "x).\n";
       }
     }
-    os << "3. Slope of log t against log r over r in [64, 4096] <= 1.1 (least squares, optimal runs of the synthetic "
-          "family; the last two columns split the solve into the cost of one iteration and the iteration count, "
-          "for the solvers that report it):\n\n| solver | points | r range | slope, end to end | slope, solve only | "
-          "slope, solve per iteration | iterations | target |\n|---|---|---|---|---|---|---|---|\n";
+    os << "3. Slope of log t against log r over r in [64, 4096] <= 1.1, and memory linear in r, read as the same "
+          "bound on the slope of the peak RSS above the row's baseline (least squares, optimal runs of the synthetic "
+          "family; the per-iteration and iteration columns split the solve into the cost of one iteration and the "
+          "iteration count, for the solvers that report it):\n\n| solver | points | r range | slope, end to end | "
+          "slope, solve only | slope, solve per iteration | iterations | slope, peak RSS above baseline | "
+          "peak RSS above baseline | target |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& solver : solver_order(opt)) {
       const Fit fe = fit_slope(rows, solver, "t_total");
       const Fit fs = fit_slope(rows, solver, "t_solve");
-      const Fit fi = fit_slope(rows, solver, "t_solve", true);
+      const Fit fi = fit_slope(rows, solver, "t_solve", FitOf::TimePerIteration);
+      const Fit fm = fit_slope(rows, solver, nullptr, FitOf::Memory);
+      // The memory at both ends of the fit, from the rows it used.
+      std::string mem_range;
+      if (fm.points >= 2) {
+        double lo = kNaN, hi = kNaN;
+        for (const Row& row : rows)
+          for (const SolverRecord& s : row.solvers)
+            if (row.family == "synthetic" && s.solver == solver && !s.skipped && s.optimal()) {
+              if (row.rules == fm.r_lo) lo = s.max_rss_mb - row.baseline_rss_mb;
+              if (row.rules == fm.r_hi) hi = s.max_rss_mb - row.baseline_rss_mb;
+            }
+        mem_range = g(lo, 3) + " -> " + g(hi, 3) + " MB";
+      }
+      std::string verdict;
+      if (fe.points < 2) verdict = "n/a (fewer than 2 points)";
+      else if (fe.slope <= 1.1 && (fm.points < 2 || fm.slope <= 1.1))
+        verdict = fm.points < 2 ? "time met, memory n/a" : "met";
+      else if (fe.slope > 1.1 && fm.points >= 2 && fm.slope > 1.1) verdict = "not met (time and memory)";
+      else verdict = fe.slope > 1.1 ? "not met (time)" : "not met (memory)";
       os << "| " << solver << " | " << fe.points << " | "
          << (fe.points ? std::to_string(fe.r_lo) + "-" + std::to_string(fe.r_hi) : "") << " | " << g(fe.slope, 3) << " | "
          << g(fs.slope, 3) << " | " << (fi.points >= 2 ? g(fi.slope, 3) : std::string()) << " | "
          << (fi.points >= 2 ? g(fi.it_lo, 4) + " -> " + g(fi.it_hi, 4) : std::string()) << " | "
-         << (fe.points < 2 ? "n/a (fewer than 2 points)" : fe.slope <= 1.1 ? "met" : "not met") << " |\n";
+         << (fm.points >= 2 ? g(fm.slope, 3) : std::string()) << " | " << mem_range << " | " << verdict << " |\n";
     }
     os << "\n";
   }
