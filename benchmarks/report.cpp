@@ -456,8 +456,9 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       }
     }
     os << "3. Slope of log t against log r over r in [64, 4096] <= 1.1, and memory linear in r, read as the same "
-          "bound on the slope of the peak RSS above the row's baseline (least squares, optimal runs of the synthetic "
-          "family; the per-iteration and iteration columns split the solve into the cost of one iteration and the "
+          "bound on the slope of the peak RSS above the row's baseline (for a reference the peak is mostly its solver "
+          "process's own, which does not load the model, and the baseline is still the tsobs child's; least squares, "
+          "optimal runs of the synthetic family; the per-iteration and iteration columns split the solve into the cost of one iteration and the "
           "iteration count, for the solvers that report it):\n\n| solver | points | r range | slope, end to end | "
           "slope, solve only | slope, solve per iteration | iterations | slope, peak RSS above baseline | "
           "peak RSS above baseline | target |\n|---|---|---|---|---|---|---|---|---|---|\n";
