@@ -416,12 +416,13 @@ int bench_main(int argc, char** argv) {
     // The passes beyond --repeats run only the short runs (--short-repeats, --short-below), still
     // interleaved with each other, so that a disturbance hits the solvers of the row alike.
     const int passes = std::max(opt.repeats, opt.short_repeats);
+    auto is_short = [&](const SolverRecord& rec) {
+      return !rec.runs.empty() && rec.runs.front().result.value("t_total", opt.short_below_s) < opt.short_below_s;
+    };
     for (int k = 0; k < passes; ++k) {
       for (auto& rec : row.solvers) {
         if (rec.skipped) continue;
-        if (k >= opt.repeats &&
-            !(!rec.runs.empty() && rec.runs.front().result.value("t_total", opt.short_below_s) < opt.short_below_s))
-          continue;
+        if (k >= opt.repeats && !is_short(rec)) continue;
         // A time limit is not worth repeating (the median would be the limit again), nor is a run
         // longer than --single-above (budget: the repeats are for the noise of short runs).
         if (!rec.runs.empty() && is_time_limit(rec.runs.back().result.value("status", ""))) continue;
@@ -437,12 +438,10 @@ int bench_main(int argc, char** argv) {
         rec.runs.push_back(std::move(o));
       }
     }
-    row.pass_time_s = since(t_row) / opt.repeats;
-    {
-      const double wall = since(t_row);
-      const double other = (machine_busy_s() - busy0) - (own_cpu_s() - own0);
-      if (std::isfinite(other) && wall > 0.0) row.other_cores = std::max(0.0, other / wall);
-    }
+    const double wall = since(t_row);
+    row.pass_time_s = wall / opt.repeats;
+    const double other = (machine_busy_s() - busy0) - (own_cpu_s() - own0);
+    if (std::isfinite(other) && wall > 0.0) row.other_cores = std::max(0.0, other / wall);
     finalize_row(row, dropped);
     rows.push_back(std::move(row));
     const Row& done = rows.back();

@@ -83,12 +83,13 @@ std::string csv_field(std::string s) {
 }
 
 /// Least-squares slope of log t against log r, with the number of points used and the
-/// iteration counts at both ends.
+/// iteration counts and fitted values at both ends.
 struct Fit {
   double slope = kNaN;
   int points = 0;
   int r_lo = 0, r_hi = 0;
   double it_lo = kNaN, it_hi = kNaN;
+  double v_lo = kNaN, v_hi = kNaN;
 };
 /// The quantity fitted against r: a median time (key), that time per iteration (runs that report
 /// an iteration count only: it separates the cost of one Newton step from the growth of the
@@ -110,9 +111,11 @@ Fit fit_slope(const std::vector<Row>& rows, const std::string& solver, const cha
       if (f.points == 0) {
         f.r_lo = row.rules;
         f.it_lo = iterations;
+        f.v_lo = t;
       }
       f.r_hi = row.rules;
       f.it_hi = iterations;
+      f.v_hi = t;
       ++f.points;
     }
   }
@@ -245,19 +248,26 @@ std::string status_cell(const SolverRecord& s) {
   return st;
 }
 
+/// Whether this run measured every row that `pick` selects (not rows reused by --resume).
+template <class Pick>
+bool measured_by_this_run(const std::vector<Row>& rows, const Machine& m, Pick pick) {
+  const std::string label = session_label(m);
+  return std::all_of(rows.begin(), rows.end(), [&](const Row& row) { return !pick(row) || row.session == label; });
+}
+
 void write_profile(const Options& opt, const Machine& m, const std::vector<Row>& rows) {
   auto wanted = [](const Row& row) {
     return (row.family == "synthetic" && (row.rules == 16 || row.rules == 1024)) || row.family == "fjrm-paper16";
   };
   // When the rows come from an earlier session (--resume), name that session, not this run's date.
-  std::set<std::string> sessions;
-  for (const Row& row : rows)
-    if (wanted(row)) sessions.insert(row.session);
   std::string when;
-  if (sessions.empty() || (sessions.size() == 1 && *sessions.begin() == session_label(m)))
+  if (measured_by_this_run(rows, m, wanted))
     when = m.date + ", " + m.cpu + ", " + std::to_string(m.nproc) + " cores" +
            (m.load_start.empty() ? "" : ", load " + m.load_start);
   else {
+    std::set<std::string> sessions;
+    for (const Row& row : rows)
+      if (wanted(row)) sessions.insert(row.session);
     when = "rows measured ";
     bool first = true;
     for (const std::string& sl : sessions) {
@@ -360,7 +370,7 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
   for (const Row& row : rows) sessions[row.session].push_back(row.label());
   // Also when every row was reused from one earlier session: the date, load and commit above are
   // this run's, not those of the measurements.
-  if (sessions.size() > 1 || (sessions.size() == 1 && sessions.begin()->first != session_label(m))) {
+  if (!measured_by_this_run(rows, m, [](const Row&) { return true; })) {
     os << "- Rows were measured in " << sessions.size() << " session(s) (--resume), same machine:\n";
     for (const auto& [when, which] : sessions) {
       os << "  - " << when << ": ";
@@ -467,18 +477,7 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       const Fit fs = fit_slope(rows, solver, "t_solve");
       const Fit fi = fit_slope(rows, solver, "t_solve", FitOf::TimePerIteration);
       const Fit fm = fit_slope(rows, solver, nullptr, FitOf::Memory);
-      // The memory at both ends of the fit, from the rows it used.
-      std::string mem_range;
-      if (fm.points >= 2) {
-        double lo = kNaN, hi = kNaN;
-        for (const Row& row : rows)
-          for (const SolverRecord& s : row.solvers)
-            if (row.family == "synthetic" && s.solver == solver && !s.skipped && s.optimal()) {
-              if (row.rules == fm.r_lo) lo = s.max_rss_mb - row.baseline_rss_mb;
-              if (row.rules == fm.r_hi) hi = s.max_rss_mb - row.baseline_rss_mb;
-            }
-        mem_range = g(lo, 3) + " -> " + g(hi, 3) + " MB";
-      }
+      const std::string mem_range = fm.points >= 2 ? g(fm.v_lo, 3) + " -> " + g(fm.v_hi, 3) + " MB" : std::string();
       std::string verdict;
       if (fe.points < 2) verdict = "n/a (fewer than 2 points)";
       else if (fe.slope <= 1.1 && (fm.points < 2 || fm.slope <= 1.1))
