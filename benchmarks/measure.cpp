@@ -48,23 +48,17 @@ double last_number(const std::string& text, const std::regex& re) {
   return v;
 }
 
-/// Iterations and factorisation time where the solver's output tail (run_reference_solver keeps
-/// its last 25 lines) shows them: CSDP's last "Iter:" line; DSDP's profile line "Factor Newton
-/// Eq. <count> <seconds>" (one factorisation per iteration); SDPA's "Cholesky bMat = <seconds>".
-/// SDPA's iteration count is not in the tail: left unknown.
-void parse_reference_output(const std::string& solver, const std::string& tail, nlohmann::json& out) {
-  double iters = std::numeric_limits<double>::quiet_NaN();
+/// Factorisation time where the solver's output tail (run_reference_solver keeps its last 25
+/// lines) shows it: DSDP's profile line "Factor Newton Eq. <count> <seconds>"; SDPA's
+/// "Cholesky bMat = <seconds>". (The iteration counts come from run_reference_solver.)
+void parse_reference_factor_time(const std::string& solver, const std::string& tail, nlohmann::json& out) {
   double factor = std::numeric_limits<double>::quiet_NaN();
-  if (solver == "csdp") iters = last_number(tail, std::regex(R"(Iter:\s*(\d+))"));
   if (solver == "dsdp") {
     std::smatch m;
-    if (std::regex_search(tail, m, std::regex(R"(Factor Newton Eq\.\s+(\d+)\s+([0-9.eE+-]+))"))) {
-      iters = std::strtod(m[1].str().c_str(), nullptr);
-      factor = std::strtod(m[2].str().c_str(), nullptr);
-    }
+    if (std::regex_search(tail, m, std::regex(R"(Factor Newton Eq\.\s+\d+\s+([0-9.eE+-]+))")))
+      factor = std::strtod(m[1].str().c_str(), nullptr);
   }
   if (solver == "sdpa") factor = last_number(tail, std::regex(R"(Cholesky bMat\s*=\s*([0-9.eE+-]+))"));
-  out["iterations"] = std::isfinite(iters) ? nlohmann::json(static_cast<int>(iters)) : nlohmann::json(nullptr);
   out["t_factor"] = num(factor);
 }
 
@@ -169,7 +163,8 @@ nlohmann::json run_task(const ChildTask& task) {
       out["raw_status"] = rr.raw_status;
       out["message"] = rr.message;
       out["objective"] = num(rr.objective);
-      parse_reference_output(task.solver, rr.output_tail, out);
+      out["iterations"] = rr.iterations >= 0 ? nlohmann::json(rr.iterations) : nlohmann::json(nullptr);
+      parse_reference_factor_time(task.solver, rr.output_tail, out);
       if (rr.status != "optimal") out["output_tail"] = rr.output_tail;
       t = Clock::now();
       run.backend = task.solver;

@@ -95,6 +95,14 @@ double find_number(const std::string& text, const std::string& pattern) {
   return std::numeric_limits<double>::quiet_NaN();
 }
 
+/// Last match of `re` (group 1) in text as an integer, −1 if none.
+int last_count(const std::string& text, const std::regex& re) {
+  int v = -1;
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it)
+    v = std::stoi((*it)[1].str());
+  return v;
+}
+
 std::string tail_lines(const std::string& s, int lines) {
   std::size_t pos = s.size();
   for (int i = 0; i <= lines && pos > 0; ++i) {
@@ -318,6 +326,14 @@ ReferenceResult run_reference_solver(const std::string& solver, const std::strin
     res.message = "DSDP " + (res.raw_status.empty() ? std::string("gave no status line") : res.raw_status);
     if (res.exit_code != 0 && res.status != "optimal") res.message += " (exit code " + std::to_string(res.exit_code) + ")";
   }
+  // From the whole output, not its tail (at most 9 digits: stoi cannot overflow). SDPA's count
+  // is in out.txt ("Iteration =", not the "maxIteration =" of its parameter echo) above the
+  // solution vector, whose megabytes at large r are not searched again.
+  if (solver == "sdpa")
+    res.iterations = last_count(out_file.substr(0, out_file.find("xVec")), std::regex(R"(\bIteration\s*=\s*(\d{1,9}))"));
+  else if (solver == "csdp") res.iterations = last_count(output, std::regex(R"(Iter:\s*(\d{1,9}))"));
+  else  // DSDP's log prints every 10th iteration and the last: "<k>   <PP obj>   <DD obj> …"
+    res.iterations = last_count(output, std::regex(R"((?:^|\n)(\d{1,9})\s+[-+]?\d\.\d+e[-+]\d+\s+[-+]?\d\.\d+e[-+]\d+)"));
   if (res.x.size() != 0 && (res.x.size() != c.size() || !res.x.allFinite())) res.x.resize(0);
   // cᵀx at full precision from CSDP's / DSDP's solution vector (SDPA prints objValPrimal with
   // 17 digits already).

@@ -460,6 +460,10 @@ TEST_CASE("reference solvers are installed and their sign conventions hold", "[r
     CHECK_THAT(r1.objective, WithinAbs(1.0, 2e-6));
     CHECK_THAT(r2.objective, WithinAbs(-2.0, 4e-6));
     CHECK(r1.wall_time_s > 0.0);
+    // Each solver prints its iteration count; an interior-point method needs at least one step
+    // from its (infeasible or centred) start, and a 1-variable problem far fewer than 100.
+    CHECK(r1.iterations >= 1);
+    CHECK(r1.iterations < 100);
     if (r2.x.size() == 1) CHECK_THAT(r2.x(0), WithinAbs(2.0, 1e-5));
   }
   std::remove(p1.c_str());

@@ -48,6 +48,9 @@ struct ReferenceResult {
   double printed_primal = std::numeric_limits<double>::quiet_NaN();
   double printed_dual = std::numeric_limits<double>::quiet_NaN();
   Vec x;                            ///< the solver's x (empty when it wrote none)
+  /// Interior-point iterations as the solver printed them: SDPA's "Iteration =", CSDP's last
+  /// "Iter:" line, the last line of DSDP's iteration log. −1 when it printed none.
+  int iterations = -1;
   double wall_time_s = 0.0;         ///< including process start-up and file reading
   std::string command;
   std::string message = "Reference solver was not run.";
