@@ -484,13 +484,14 @@ struct FamilyRun {
 
 /// bound_w: κ_W of ‖W_i‖ <= κ_W (DesignSettings default 1e4).
 FamilyRun solve_family(int rules, bool default_x0, const std::string& algorithm = "primal-dual",
-                       std::optional<double> bound_w = DesignSettings{}.bound_w) {
+                       std::optional<double> bound_w = DesignSettings{}.bound_w, double tolerance = kTol) {
   const tsobs::TSModel m = random_ts_model(rules, 2024);
   const DesignSettings ds = lipschitz_max_beta_settings(bound_w);
   FamilyRun fr;
   fr.formulation = build_formulation(m, ds);
   SolverSettings s;
   s.algorithm = algorithm;
+  s.tolerance = tolerance;
   if (default_x0) s.x0 = default_start(fr.formulation, ds);
   fr.result = make_backend("barrier")->solve(fr.formulation.problem, s);
   fr.gamma = fr.result.x.size() ? fr.result.x(fr.formulation.gamma_var) : kInf;
@@ -564,6 +565,34 @@ TEST_CASE("barrier: the primal-dual Optimal message names the test that stopped 
     check_family_run(pr);
     CHECK(std::abs(fr.result.objective - pr.result.objective) <= B + kGapSlack * kTol * s);
   }
+}
+
+TEST_CASE("barrier: a tolerance below the rounding floor ends Feasible with a sound gap bound", "[unit][barrier]") {
+  // At tol = 1e-14 the stopping rule cannot be met: the dual residual stops falling at its
+  // rounding floor (measured on this family at r = 16: Optimal at 1e-12 after 38 steps, Feasible
+  // at 1e-13 and 1e-14 at the same best point). The run must say Feasible, not Optimal, and return
+  // the iterate with the smallest gap bound B — and that bound must be a sound one: with the
+  // default run's optimum x_d and its bound B_d, p* lies in [cᵀx_d − B_d, cᵀx_d], so the tight
+  // run's cᵀx must lie in [cᵀx_d − B_d, cᵀx_d + B].
+  const auto number_after = [](const std::string& msg, const std::string& key) {
+    const auto at = msg.find(key);
+    REQUIRE(at != std::string::npos);
+    return std::stod(msg.substr(at + key.size()));
+  };
+  const FamilyRun ref = solve_family(16, true);
+  check_family_run(ref);
+  const double b_ref = number_after(ref.result.message, "the duality-gap estimate is ");
+  const FamilyRun tight = solve_family(16, true, "primal-dual", DesignSettings{}.bound_w, 1e-14);
+  INFO(ref.result.message << "\n" << tight.result.message);
+  REQUIRE(tight.result.status == SolveStatus::Feasible);
+  const double b_tight = number_after(tight.result.message, "feasible point, last duality-gap bound tr(XZ) + w·slack (+ residual term) = ");
+  CHECK(b_tight > 0.0);
+  // The messages print 6 significant digits: 1e-5 relative on each bound.
+  const double kPrinted = 1e-5;
+  CHECK(tight.result.objective >= ref.result.objective - b_ref * (1.0 + kPrinted));
+  CHECK(tight.result.objective <= ref.result.objective + b_tight * (1.0 + kPrinted));
+  // The smallest bound of the path: no larger than the one the default tolerance stopped at.
+  CHECK(b_tight <= b_ref * (1.0 + kPrinted));
 }
 
 namespace {
