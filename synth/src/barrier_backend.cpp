@@ -218,19 +218,21 @@ struct CoverTerm {
 /// empty when 3·(terms) >= n: then H = L⁻¹ F R costs fewer operations as a dense product (n³)
 /// than as the terms' 3n² each. The coefficients of P in a lipschitz rule block have 2 terms and
 /// those of W one (F_W = −(e_a c_bᵀ + c_b e_aᵀ)), γ's identity block needs n/2: dense.
-std::vector<CoverTerm> low_rank_form(std::span<const Entry> F, int n) {
+/// `count` and `term_of` are scratch of size >= n (term_of all −1, left so on return); the
+/// caller keeps them across calls (build_internal makes one call per variable and block).
+std::vector<CoverTerm> low_rank_form(std::span<const Entry> F, int n, std::vector<int>& count,
+                                     std::vector<int>& term_of, std::vector<char>& covered) {
   std::vector<CoverTerm> out;
-  std::vector<char> covered(F.size(), 0);
-  std::vector<int> count(n);
+  covered.assign(F.size(), 0);
   std::size_t left = F.size();
   while (left > 0) {
-    std::fill(count.begin(), count.end(), 0);
+    std::fill(count.begin(), count.begin() + n, 0);
     for (std::size_t e = 0; e < F.size(); ++e) {
       if (covered[e]) continue;
       ++count[F[e].row];
       if (F[e].col != F[e].row) ++count[F[e].col];
     }
-    const int s = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
+    const int s = static_cast<int>(std::max_element(count.begin(), count.begin() + n) - count.begin());
     out.push_back({s, {}});
     if (3 * static_cast<int>(out.size()) >= n) return {};
     for (std::size_t e = 0; e < F.size(); ++e)
@@ -239,7 +241,6 @@ std::vector<CoverTerm> low_rank_form(std::span<const Entry> F, int n) {
         --left;
       }
   }
-  std::vector<int> term_of(n, -1);
   for (std::size_t t = 0; t < out.size(); ++t) term_of[out[t].s] = static_cast<int>(t);
   for (const Entry& e : F) {
     if (e.row == e.col) {
@@ -250,6 +251,7 @@ std::vector<CoverTerm> low_rank_form(std::span<const Entry> F, int n) {
       out[term_of[e.col]].g.push_back({e.row, e.value});
     }
   }
+  for (const CoverTerm& t : out) term_of[t.s] = -1;
   return out;
 }
 
@@ -298,6 +300,8 @@ IProblem build_internal(const Problem& pb, const std::vector<int>& to_internal, 
     ip.original[v] = j;
   }
   std::vector<int> local(ip.nv, -1);
+  std::vector<int> count, term_of;  // low_rank_form scratch
+  std::vector<char> covered;
   for (std::size_t k = 0; k < pb.blocks.size(); ++k) {
     const Block& b = pb.blocks[k];
     IBlock ib;
@@ -327,7 +331,11 @@ IProblem build_internal(const Problem& pb, const std::vector<int>& to_internal, 
       for (int i = 0; i < b.size; ++i) lists[local[s_var]].push_back({i, i, -1.0});
     ib.F = EntryLists(lists);
     ib.cover.resize(ib.F.size());
-    for (std::size_t a = 0; a < ib.F.size(); ++a) ib.cover[a] = low_rank_form(ib.F[a], b.size);
+    if (static_cast<int>(term_of.size()) < b.size) {
+      count.resize(b.size);
+      term_of.resize(b.size, -1);
+    }
+    for (std::size_t a = 0; a < ib.F.size(); ++a) ib.cover[a] = low_rank_form(ib.F[a], b.size, count, term_of, covered);
     for (int v : ib.vars) local[v] = -1;
     if (!ib.vars.empty()) {
       ip.barrier_parameter += b.size;
@@ -398,6 +406,48 @@ class CholmodSystem {
     const int* last = Ai + Ap[c + 1];
     const int* it = std::lower_bound(first, last, r);
     return (it != last && *it == r) ? static_cast<int>(it - Ai) : -1;
+  }
+  /// position(vars[a], vars[q]) for every pair q <= a of every variable set, in the order
+  /// a = 0, 1, …, q = 0 … a (index a(a+1)/2 + q), found column by column of the stored matrix: a
+  /// column's rows are scattered into a dense map once, and every pair whose larger permuted
+  /// index is that column is read from it — O(nnz + Σ v²), no search. (As one binary search per
+  /// pair, the Barrier constructor's lookups took about 4 % of the FJRM solve.)
+  std::vector<std::vector<int>> pair_positions(const std::vector<const std::vector<int>*>& sets) const {
+    const int* Ap = static_cast<const int*>(A_->p);
+    const int* Ai = static_cast<const int*>(A_->i);
+    std::vector<std::vector<int>> out(sets.size());
+    // Which (set, local index) each permuted column holds, as a compressed list.
+    std::vector<int> start(n_ + 1, 0);
+    for (const std::vector<int>* vars : sets)
+      for (int v : *vars) ++start[pinv_[v] + 1];
+    for (int c = 0; c < n_; ++c) start[c + 1] += start[c];
+    std::vector<std::pair<int, int>> members(start[n_]);
+    {
+      std::vector<int> next(start.begin(), start.end() - 1);
+      for (std::size_t k = 0; k < sets.size(); ++k) {
+        const std::vector<int>& vars = *sets[k];
+        out[k].assign(vars.size() * (vars.size() + 1) / 2, -1);
+        for (std::size_t a = 0; a < vars.size(); ++a)
+          members[next[pinv_[vars[a]]]++] = {static_cast<int>(k), static_cast<int>(a)};
+      }
+    }
+    std::vector<int> where(n_, -1);
+    for (int c = 0; c < n_; ++c) {
+      if (start[c] == start[c + 1]) continue;
+      for (int p = Ap[c]; p < Ap[c + 1]; ++p) where[Ai[p]] = p;
+      for (int e = start[c]; e < start[c + 1]; ++e) {
+        const auto [k, a] = members[e];
+        const std::vector<int>& vars = *sets[k];
+        for (std::size_t q = 0; q < vars.size(); ++q) {
+          const int r = pinv_[vars[q]];
+          if (r > c) continue;  // that pair belongs to column r (distinct variables: r == c iff q == a)
+          const std::size_t hi = std::max<std::size_t>(a, q), lo = std::min<std::size_t>(a, q);
+          out[k][hi * (hi + 1) / 2 + lo] = where[r];
+        }
+      }
+      for (int p = Ap[c]; p < Ap[c + 1]; ++p) where[Ai[p]] = -1;
+    }
+    return out;
   }
   /// Numeric factorisation; false when the matrix is not (numerically) positive definite.
   bool factorize() {
@@ -507,15 +557,34 @@ class CholmodSystem {
   cholmod_dense* E_ = nullptr;
 };
 
+/// rows[j]: j and the variables i > j that share a block with j, ascending (the lower pattern of
+/// the Newton matrix by column). Built variable by variable over the blocks that contain it, with
+/// a marker against repeats: P's variables meet each other in every rule block, and collecting
+/// the repeats first (then sort + unique) cost more than the pattern itself.
 std::vector<std::vector<int>> hessian_pattern(const IProblem& ip) {
-  std::vector<std::vector<int>> rows(ip.nv);
-  for (int j = 0; j < ip.nv; ++j) rows[j].push_back(j);  // diagonal: bounds, regularisation
+  std::vector<int> start(ip.nv + 1, 0);  // the blocks containing each variable, compressed
   for (const IBlock& b : ip.blocks)
-    for (std::size_t a = 0; a < b.vars.size(); ++a)
-      for (std::size_t q = 0; q < a; ++q) rows[b.vars[q]].push_back(b.vars[a]);
-  for (auto& r : rows) {
-    std::sort(r.begin(), r.end());
-    r.erase(std::unique(r.begin(), r.end()), r.end());
+    for (int v : b.vars) ++start[v + 1];
+  for (int j = 0; j < ip.nv; ++j) start[j + 1] += start[j];
+  std::vector<int> blocks_of(start[ip.nv]);
+  {
+    std::vector<int> next(start.begin(), start.end() - 1);
+    for (std::size_t k = 0; k < ip.blocks.size(); ++k)
+      for (int v : ip.blocks[k].vars) blocks_of[next[v]++] = static_cast<int>(k);
+  }
+  std::vector<std::vector<int>> rows(ip.nv);
+  std::vector<int> seen(ip.nv, -1);
+  for (int j = 0; j < ip.nv; ++j) {
+    std::vector<int>& row = rows[j];
+    row.push_back(j);  // diagonal: bounds, regularisation
+    seen[j] = j;
+    for (int e = start[j]; e < start[j + 1]; ++e)
+      for (int i : ip.blocks[blocks_of[e]].vars)
+        if (i > j && seen[i] != j) {
+          seen[i] = j;
+          row.push_back(i);
+        }
+    std::sort(row.begin(), row.end());
   }
   return rows;
 }
@@ -534,16 +603,17 @@ class Barrier {
     work_.resize(ip.blocks.size());
     std::size_t scratch = 0;
     int max_vars = 0;
+    std::vector<const std::vector<int>*> sets;
+    sets.reserve(ip.blocks.size());
     for (std::size_t k = 0; k < ip.blocks.size(); ++k) {
       const IBlock& b = ip.blocks[k];
       const int v = static_cast<int>(b.vars.size());
       max_vars = std::max(max_vars, v);
       scratch = std::max(scratch, static_cast<std::size_t>(b.size) * b.size * v);
-      auto& pos = work_[k].hpos;
-      pos.reserve(static_cast<std::size_t>(v) * (v + 1) / 2);
-      for (int a = 0; a < v; ++a)
-        for (int q = 0; q <= a; ++q) pos.push_back(sys_.position(b.vars[a], b.vars[q]));
+      sets.push_back(&b.vars);
     }
+    std::vector<std::vector<int>> pos = sys_.pair_positions(sets);
+    for (std::size_t k = 0; k < ip.blocks.size(); ++k) work_[k].hpos = std::move(pos[k]);
     g_buf_.resize(scratch);
     gt_buf_.resize(2 * scratch);  // gram_kernel keeps K and L⁻¹K side by side
     diag_pos_.resize(ip.nv);
