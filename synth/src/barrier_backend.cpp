@@ -218,8 +218,9 @@ struct CoverTerm {
 /// empty when 3·(terms) >= n: then H = L⁻¹ F R costs fewer operations as a dense product (n³)
 /// than as the terms' 3n² each. The coefficients of P in a lipschitz rule block have 2 terms and
 /// those of W one (F_W = −(e_a c_bᵀ + c_b e_aᵀ)), γ's identity block needs n/2: dense.
-/// `count` and `term_of` are scratch of size >= n (term_of all −1, left so on return); the
-/// caller keeps them across calls (build_internal makes one call per variable and block).
+/// `count`, `term_of` (both of size >= n; term_of all −1, and left so on return) and `covered`
+/// are scratch that the caller keeps across calls (build_internal: one call per variable and
+/// block).
 std::vector<CoverTerm> low_rank_form(std::span<const Entry> F, int n, std::vector<int>& count,
                                      std::vector<int>& term_of, std::vector<char>& covered) {
   std::vector<CoverTerm> out;

@@ -591,7 +591,10 @@ TEST_CASE("barrier: a tolerance below the rounding floor ends Feasible with a so
   const double kPrinted = 1e-5;
   CHECK(tight.result.objective >= ref.result.objective - b_ref * (1.0 + kPrinted));
   CHECK(tight.result.objective <= ref.result.objective + b_tight * (1.0 + kPrinted));
-  // The smallest bound of the path: no larger than the one the default tolerance stopped at.
+  // The smallest bound of the path: no larger than the one the default tolerance stopped at (the
+  // two runs share their iterates up to that stop: besides stopping and the gap certificate, which
+  // does not move the iterate, the tolerance enters only the damped-direction test of
+  // follow_path_pd, which neither run reaches here).
   CHECK(b_tight <= b_ref * (1.0 + kPrinted));
 }
 
