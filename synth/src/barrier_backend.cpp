@@ -348,6 +348,36 @@ IProblem build_internal(const Problem& pb, const std::vector<int>& to_internal, 
   return ip;
 }
 
+/// Which (set, local index) pairs each key holds, as compressed lists: the members of key c are
+/// members[start[c]] … members[start[c + 1] − 1], in set order. key(v) maps a variable to
+/// 0 … keys − 1 (the variable itself, or its permuted index).
+struct Incidence {
+  std::vector<int> start;
+  std::vector<std::pair<int, int>> members;
+};
+template <class Key>
+Incidence incidence(const std::vector<const std::vector<int>*>& sets, int keys, Key key) {
+  Incidence inc;
+  inc.start.assign(keys + 1, 0);
+  for (const std::vector<int>* vars : sets)
+    for (int v : *vars) ++inc.start[key(v) + 1];
+  for (int c = 0; c < keys; ++c) inc.start[c + 1] += inc.start[c];
+  inc.members.resize(inc.start[keys]);
+  std::vector<int> next(inc.start.begin(), inc.start.end() - 1);
+  for (std::size_t k = 0; k < sets.size(); ++k)
+    for (std::size_t a = 0; a < sets[k]->size(); ++a)
+      inc.members[next[key((*sets[k])[a])]++] = {static_cast<int>(k), static_cast<int>(a)};
+  return inc;
+}
+
+/// The variable sets of the blocks, in block order (for incidence and pair_positions).
+std::vector<const std::vector<int>*> block_var_sets(const IProblem& ip) {
+  std::vector<const std::vector<int>*> sets;
+  sets.reserve(ip.blocks.size());
+  for (const IBlock& b : ip.blocks) sets.push_back(&b.vars);
+  return sets;
+}
+
 /// The sparse symmetric Newton matrix (fixed pattern) and its CHOLMOD factor: analysed once,
 /// factorised numerically per Newton step.
 /// Storage: the matrix permuted by CHOLMOD's fill-reducing order P (chosen once, on the
@@ -417,27 +447,14 @@ class CholmodSystem {
     const int* Ap = static_cast<const int*>(A_->p);
     const int* Ai = static_cast<const int*>(A_->i);
     std::vector<std::vector<int>> out(sets.size());
-    // Which (set, local index) each permuted column holds, as a compressed list.
-    std::vector<int> start(n_ + 1, 0);
-    for (const std::vector<int>* vars : sets)
-      for (int v : *vars) ++start[pinv_[v] + 1];
-    for (int c = 0; c < n_; ++c) start[c + 1] += start[c];
-    std::vector<std::pair<int, int>> members(start[n_]);
-    {
-      std::vector<int> next(start.begin(), start.end() - 1);
-      for (std::size_t k = 0; k < sets.size(); ++k) {
-        const std::vector<int>& vars = *sets[k];
-        out[k].assign(vars.size() * (vars.size() + 1) / 2, -1);
-        for (std::size_t a = 0; a < vars.size(); ++a)
-          members[next[pinv_[vars[a]]]++] = {static_cast<int>(k), static_cast<int>(a)};
-      }
-    }
+    for (std::size_t k = 0; k < sets.size(); ++k) out[k].assign(sets[k]->size() * (sets[k]->size() + 1) / 2, -1);
+    const Incidence by_column = incidence(sets, n_, [&](int v) { return pinv_[v]; });
     std::vector<int> where(n_, -1);
     for (int c = 0; c < n_; ++c) {
-      if (start[c] == start[c + 1]) continue;
+      if (by_column.start[c] == by_column.start[c + 1]) continue;
       for (int p = Ap[c]; p < Ap[c + 1]; ++p) where[Ai[p]] = p;
-      for (int e = start[c]; e < start[c + 1]; ++e) {
-        const auto [k, a] = members[e];
+      for (int e = by_column.start[c]; e < by_column.start[c + 1]; ++e) {
+        const auto [k, a] = by_column.members[e];
         const std::vector<int>& vars = *sets[k];
         for (std::size_t q = 0; q < vars.size(); ++q) {
           const int r = pinv_[vars[q]];
@@ -563,24 +580,15 @@ class CholmodSystem {
 /// a marker against repeats: P's variables meet each other in every rule block, and collecting
 /// the repeats first (then sort + unique) cost more than the pattern itself.
 std::vector<std::vector<int>> hessian_pattern(const IProblem& ip) {
-  std::vector<int> start(ip.nv + 1, 0);  // the blocks containing each variable, compressed
-  for (const IBlock& b : ip.blocks)
-    for (int v : b.vars) ++start[v + 1];
-  for (int j = 0; j < ip.nv; ++j) start[j + 1] += start[j];
-  std::vector<int> blocks_of(start[ip.nv]);
-  {
-    std::vector<int> next(start.begin(), start.end() - 1);
-    for (std::size_t k = 0; k < ip.blocks.size(); ++k)
-      for (int v : ip.blocks[k].vars) blocks_of[next[v]++] = static_cast<int>(k);
-  }
+  const Incidence blocks_of = incidence(block_var_sets(ip), ip.nv, [](int v) { return v; });
   std::vector<std::vector<int>> rows(ip.nv);
   std::vector<int> seen(ip.nv, -1);
   for (int j = 0; j < ip.nv; ++j) {
     std::vector<int>& row = rows[j];
     row.push_back(j);  // diagonal: bounds, regularisation
     seen[j] = j;
-    for (int e = start[j]; e < start[j + 1]; ++e)
-      for (int i : ip.blocks[blocks_of[e]].vars)
+    for (int e = blocks_of.start[j]; e < blocks_of.start[j + 1]; ++e)
+      for (int i : ip.blocks[blocks_of.members[e].first].vars)
         if (i > j && seen[i] != j) {
           seen[i] = j;
           row.push_back(i);
@@ -604,16 +612,12 @@ class Barrier {
     work_.resize(ip.blocks.size());
     std::size_t scratch = 0;
     int max_vars = 0;
-    std::vector<const std::vector<int>*> sets;
-    sets.reserve(ip.blocks.size());
-    for (std::size_t k = 0; k < ip.blocks.size(); ++k) {
-      const IBlock& b = ip.blocks[k];
+    for (const IBlock& b : ip.blocks) {
       const int v = static_cast<int>(b.vars.size());
       max_vars = std::max(max_vars, v);
       scratch = std::max(scratch, static_cast<std::size_t>(b.size) * b.size * v);
-      sets.push_back(&b.vars);
     }
-    std::vector<std::vector<int>> pos = sys_.pair_positions(sets);
+    std::vector<std::vector<int>> pos = sys_.pair_positions(block_var_sets(ip));
     for (std::size_t k = 0; k < ip.blocks.size(); ++k) work_[k].hpos = std::move(pos[k]);
     g_buf_.resize(scratch);
     gt_buf_.resize(2 * scratch);  // gram_kernel keeps K and L⁻¹K side by side
