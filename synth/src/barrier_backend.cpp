@@ -936,12 +936,14 @@ class Barrier {
     if (matrix_scale_ != 1.0) dx_ /= matrix_scale_;  // reuse_barrier_matrix: the factor is of B/μ0
     rhs_ = std::move(rhs);
     if (!dx_.allFinite()) return false;
-    direction_from_dx(sigma_mu, corrector);
-    return dX_finite();
+    return direction_from_dx(sigma_mu, corrector);
   }
 
-  /// dZ = −Σ dx F, dX and dw of pd_direction from the current dx_.
-  void direction_from_dx(double sigma_mu, bool corrector) {
+  /// dZ = −Σ dx F, dX and dw of pd_direction from the current dx_; false when one of dX and dw
+  /// is not finite (each block's dX is tested while it is still in cache, not in a pass of its
+  /// own).
+  bool direction_from_dx(double sigma_mu, bool corrector) {
+    bool finite = true;
     for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
       const IBlock& b = ip_.blocks[k];
       BlockWork& w = work_[k];
@@ -969,6 +971,7 @@ class Barrier {
       if (corrector) w.dX += w.C;
       w.T = 0.5 * (w.dX + w.dX.transpose());  // sym(·) into T: dX must not alias its transpose
       w.dX = sigma_mu * w.S - w.X - w.T;
+      finite = finite && w.dX.allFinite();
     }
     dwl_ = Vec::Zero(ip_.nv);
     dwu_ = Vec::Zero(ip_.nv);
@@ -984,6 +987,7 @@ class Barrier {
         dwu_(j) = sigma_mu / z - wu_(j) - wu_(j) * dz / z - (corrector ? -affine_.dwu(j) * affine_.dx(j) / z : 0.0);
       }
     }
+    return finite && dwl_.allFinite() && dwu_.allFinite();
   }
 
   /// The primal–dual iterate, to return to the best one when the run stalls.
@@ -1095,18 +1099,14 @@ class Barrier {
   }
 
   /// Keeps the current direction as the affine (predictor) one, which the corrector reads.
-  void store_affine() { save_direction(affine_); }
-  /// Saves the current direction (keep_direction) and puts it back (restore_direction).
-  void keep_direction() { save_direction(kept_); }
-  void restore_direction() {
-    for (std::size_t k = 0; k < work_.size(); ++k) {
-      work_[k].dX = kept_.dX[k];
-      work_[k].dZ = kept_.dZ[k];
-    }
-    dx_ = kept_.dx;
-    dwl_ = kept_.dwl;
-    dwu_ = kept_.dwu;
-  }
+  /// By exchanging storage, not copying: every caller computes a new direction next
+  /// (pd_direction writes dx, dZ, dX and dw before it reads them) or puts this one back
+  /// (restore_direction), so the current direction's storage needs no content in between. At
+  /// r = 2048 a copy was one more pass over all blocks' dX and dZ per call, through memory.
+  void store_affine() { exchange_direction(affine_); }
+  /// Sets the current direction aside (keep_direction) and puts it back (restore_direction).
+  void keep_direction() { exchange_direction(kept_); }
+  void restore_direction() { exchange_direction(kept_); }
 
   /// Largest steps keeping Z ≻ 0 (primal) and X ≻ 0, w > 0 (dual), each capped at `cap` (the
   /// callers never take more than a fraction kTau of the step to the boundary, capped at 1, so
@@ -1228,16 +1228,16 @@ class Barrier {
     Vec dx, dwl, dwu;
     std::vector<Mat> dX, dZ;
   };
-  void save_direction(Direction& d) const {
+  void exchange_direction(Direction& d) {
     d.dX.resize(work_.size());
     d.dZ.resize(work_.size());
     for (std::size_t k = 0; k < work_.size(); ++k) {
-      d.dX[k] = work_[k].dX;
-      d.dZ[k] = work_[k].dZ;
+      d.dX[k].swap(work_[k].dX);
+      d.dZ[k].swap(work_[k].dZ);
     }
-    d.dx = dx_;
-    d.dwl = dwl_;
-    d.dwu = dwu_;
+    d.dx.swap(dx_);
+    d.dwl.swap(dwl_);
+    d.dwu.swap(dwu_);
   }
 
   /// Largest step along dx_ that keeps every move within kMaxMove·(1 + ‖x‖∞).
@@ -1286,12 +1286,6 @@ class Barrier {
       last.assign(ip_.blocks.size(), kInf);
     }
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return last[a] < last[b]; });
-  }
-
-  bool dX_finite() const {
-    for (const BlockWork& w : work_)
-      if (!w.dX.allFinite()) return false;
-    return dwl_.allFinite() && dwu_.allFinite();
   }
 
   /// PD kernel of block k (all its variables): traces tr_(i) = tr(R F_i) and
