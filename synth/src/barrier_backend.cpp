@@ -392,7 +392,10 @@ class CholmodSystem {
     cholmod_start(&cm_);
     cm_.print = 0;  // failures are reported through our status, not printed
     try {
-      const std::vector<int> perm = fill_reducing_order(rows_of_col);
+      const std::vector<int> border = dense_border(rows_of_col);
+      nb_ = static_cast<int>(border.size());
+      ns_ = n - nb_;
+      const std::vector<int> perm = nb_ == 0 ? fill_reducing_order(rows_of_col, n) : order_with_border_last(rows_of_col, border);
       pinv_.assign(n, 0);
       for (int k = 0; k < n; ++k) pinv_[perm[k]] = k;
       std::vector<std::vector<int>> upper(n);  // upper[c]: rows r <= c of the permuted matrix
@@ -408,9 +411,23 @@ class CholmodSystem {
       cm_.nmethods = 1;
       cm_.method[0].ordering = CHOLMOD_NATURAL;
       cm_.postorder = 0;  // a postordering would be a permutation again
-      L_ = cholmod_analyze(A_, &cm_);
-      if (L_ == nullptr) throw std::runtime_error("barrier backend: CHOLMOD symbolic analysis failed");
+      if (nb_ == 0) {
+        L_ = cholmod_analyze(A_, &cm_);
+        if (L_ == nullptr) throw std::runtime_error("barrier backend: CHOLMOD symbolic analysis failed");
+      } else {
+        // The leading ns columns of the permuted upper triangle hold only rows < ns: they are
+        // the sparse part, read in place (a header over A_'s arrays, never freed as a matrix).
+        As_ = *A_;
+        As_.nrow = As_.ncol = static_cast<std::size_t>(ns_);
+        As_.nzmax = static_cast<std::size_t>(static_cast<const int*>(A_->p)[ns_]);
+        L_ = cholmod_analyze(&As_, &cm_);
+        if (L_ == nullptr) throw std::runtime_error("barrier backend: CHOLMOD symbolic analysis failed");
+        Bd_ = cholmod_allocate_dense(ns_, nb_, ns_, CHOLMOD_REAL, &cm_);
+        if (Bd_ == nullptr) throw std::bad_alloc();
+      }
     } catch (...) {
+      cholmod_free_dense(&Bd_, &cm_);
+      cholmod_free_factor(&L_, &cm_);
       cholmod_free_sparse(&A_, &cm_);
       cholmod_finish(&cm_);
       throw;
@@ -419,7 +436,7 @@ class CholmodSystem {
   CholmodSystem(const CholmodSystem&) = delete;
   CholmodSystem& operator=(const CholmodSystem&) = delete;
   ~CholmodSystem() {
-    for (cholmod_dense** d : {&B_, &P_, &X_, &Y_, &E_}) cholmod_free_dense(d, &cm_);
+    for (cholmod_dense** d : {&B_, &P_, &X_, &Y_, &E_, &Bd_, &Yd_, &Ybw_, &Ebw_}) cholmod_free_dense(d, &cm_);
     cholmod_free_factor(&L_, &cm_);
     cholmod_free_sparse(&A_, &cm_);
     cholmod_finish(&cm_);
@@ -468,9 +485,12 @@ class CholmodSystem {
     return out;
   }
   /// Numeric factorisation; false when the matrix is not (numerically) positive definite.
+  /// CHOLMOD's simplicial factor is LDLᵀ: like it, this fails only on a zero pivot (a rounding-
+  /// level negative pivot of the semidefinite Newton matrix is kept, not regularised).
   bool factorize() {
-    const int ok = cholmod_factorize(A_, L_, &cm_);
-    return ok != 0 && cm_.status == CHOLMOD_OK && L_->minor == L_->n;
+    const int ok = cholmod_factorize(nb_ == 0 ? A_ : &As_, L_, &cm_);
+    if (ok == 0 || cm_.status != CHOLMOD_OK || L_->minor != L_->n) return false;
+    return nb_ == 0 || factorize_border();
   }
   /// Solves A x = b with the factor, plus iterative refinement against the assembled A: near the
   /// optimum A is ill-conditioned and the refinement is what keeps the primal–dual residual
@@ -486,6 +506,10 @@ class CholmodSystem {
     }
     return x;
   }
+  /// The factor's solve without refinement (tests: solve_pd_system).
+  Vec unrefined_solve(const Vec& b) { return raw_solve(b); }
+  /// Variables eliminated by the border's Schur complement (0: one CHOLMOD factor of the whole).
+  int border_size() const { return nb_; }
   /// A·x with the symmetric A stored as its upper triangle.
   Vec multiply(const Vec& x) {
     ensure_dense();
@@ -505,12 +529,128 @@ class CholmodSystem {
     ensure_dense();
     permute_in(b, B_);
     Vec x(n_);
+    if (nb_ > 0) {
+      raw_solve_border(x);
+      return x;
+    }
     if (!cholmod_solve2(CHOLMOD_A, L_, B_, nullptr, &X_, nullptr, &Y_, &E_, &cm_) || X_ == nullptr) {
       x.setConstant(std::numeric_limits<double>::quiet_NaN());
     } else {
       permute_out(X_, x);
     }
     return x;
+  }
+
+  // ---- The dense border (arrowhead) ----
+  // A few variables (P and γ in the observer problems, and phase 1's s) share a block with nearly
+  // every other variable: the Newton matrix is an arrowhead [A_s B; Bᵀ E] with a sparse (in the
+  // observer problems block-diagonal: W_i meets only W_i) A_s and nb dense border columns.
+  // Factorised as a whole, CHOLMOD's simplicial (up-looking) factorisation computes each border
+  // row of L by a sparse triangular solve that reads all of L's columns: nb passes over the whole
+  // factor per factorisation, through memory once L outgrows the cache (at r = 2048 of the
+  // synthetic family CHOLMOD took 27 % of the solve and twice the time per rule and iteration of
+  // r = 64). So CHOLMOD factorises A_s alone and the border is eliminated by its Schur complement:
+  //   Y = A_s⁻¹ B (one CHOLMOD solve with nb right-hand sides), S = E − Bᵀ Y (dense nb × nb,
+  //   Eigen's LDLᵀ with symmetric pivoting), and A x = b is solved by u = A_s⁻¹ b_s,
+  //   x_b = S⁻¹ (b_b − Bᵀ u), x_s = u − Y x_b.
+  // Mathematically the factor of the whole matrix in the same order (border last); the sums are
+  // formed in another order, and solve() refines against the assembled matrix either way.
+  // Measured in the solve harness (minimum of repeated solves, same machine, same session):
+  //   FJRM paper16 0.0141 → 0.0130 s, synthetic r = 16 / 64 / 256: 0.0121 → 0.0109,
+  //   0.0553 → 0.0508, 0.313 → 0.272 s, same iterations and objectives to the printed digits;
+  //   r = 2048: 5.06 → 4.10 s (42 iterations both). At r = 1024 and 4096 the last iterations,
+  //   where the Newton matrix is ill-conditioned beyond 1/u (see kCollapse), take other steps:
+  //   31 → 38 and 45 → 49 iterations, 1.61 → 1.61 s and 11.9 → 10.6 s.
+  // Not used when the border is more than a quarter of the variables (fjrm z2, the reduced
+  // formulation: there the whole matrix is nearly dense and small).
+
+  /// A border variable shares a block with at least this fraction of all variables.
+  static constexpr double kBorderDensity = 0.5;
+  /// At most this many border variables (S is dense).
+  static constexpr int kBorderMax = 64;
+
+  /// The dense border variables (ascending), or none when there is no such (small) border.
+  std::vector<int> dense_border(const std::vector<std::vector<int>>& lower) const {
+    std::vector<int> degree(n_, 0);
+    for (int j = 0; j < n_; ++j)
+      for (int i : lower[j]) {
+        ++degree[j];
+        if (i != j) ++degree[i];
+      }
+    std::vector<int> border;
+    for (int j = 0; j < n_; ++j)
+      if (degree[j] >= kBorderDensity * n_) border.push_back(j);
+    if (static_cast<int>(border.size()) > kBorderMax || 4 * static_cast<int>(border.size()) > n_) return {};
+    return border;
+  }
+
+  /// CHOLMOD's fill-reducing order of the variables outside the border, then the border.
+  std::vector<int> order_with_border_last(const std::vector<std::vector<int>>& lower, const std::vector<int>& border) {
+    std::vector<int> local(n_, 0), sparse_vars;
+    for (int j : border) local[j] = -1;
+    for (int j = 0; j < n_; ++j)
+      if (local[j] == 0) {
+        local[j] = static_cast<int>(sparse_vars.size());
+        sparse_vars.push_back(j);
+      }
+    std::vector<std::vector<int>> sub(sparse_vars.size());
+    for (std::size_t c = 0; c < sparse_vars.size(); ++c)
+      for (int i : lower[sparse_vars[c]])
+        if (local[i] >= 0) sub[c].push_back(local[i]);
+    std::vector<int> perm;
+    perm.reserve(n_);
+    for (int k : fill_reducing_order(sub, static_cast<int>(sparse_vars.size()))) perm.push_back(sparse_vars[k]);
+    perm.insert(perm.end(), border.begin(), border.end());
+    return perm;
+  }
+
+  /// After A_s is factorised: Y = A_s⁻¹ B and the factor of S = E − Bᵀ Y.
+  bool factorize_border() {
+    const int* Ap = static_cast<const int*>(A_->p);
+    const int* Ai = static_cast<const int*>(A_->i);
+    const double* Ax = static_cast<const double*>(A_->x);
+    double* bd = static_cast<double*>(Bd_->x);
+    std::fill(bd, bd + static_cast<std::size_t>(ns_) * nb_, 0.0);
+    Mat S = Mat::Zero(nb_, nb_);
+    for (int j = 0; j < nb_; ++j)
+      for (int p = Ap[ns_ + j]; p < Ap[ns_ + j + 1]; ++p) {
+        const int i = Ai[p];
+        if (i < ns_)
+          bd[static_cast<std::size_t>(j) * ns_ + i] = Ax[p];
+        else
+          S(i - ns_, j) = S(j, i - ns_) = Ax[p];  // upper triangle: i − ns <= j
+      }
+    if (!cholmod_solve2(CHOLMOD_A, L_, Bd_, nullptr, &Yd_, nullptr, &Ybw_, &Ebw_, &cm_) || Yd_ == nullptr) return false;
+    const Eigen::Map<const Mat> B(bd, ns_, nb_);
+    const Eigen::Map<const Mat> Y(static_cast<const double*>(Yd_->x), ns_, nb_);
+    S.noalias() -= B.transpose() * Y;
+    border_ldlt_.compute(S);  // reads the lower triangle
+    if (border_ldlt_.info() != Eigen::Success) return false;
+    for (int j = 0; j < nb_; ++j)
+      if (border_ldlt_.vectorD()(j) == 0.0) return false;  // a zero pivot, as CHOLMOD reports it
+    return true;
+  }
+
+  /// x = A⁻¹ b by the border elimination; b permuted in B_.
+  void raw_solve_border(Vec& x) {
+    const double* b = static_cast<const double*>(B_->x);
+    cholmod_dense bs = *B_;  // b_s: the leading ns entries of B_
+    bs.nrow = bs.nzmax = bs.d = static_cast<std::size_t>(ns_);
+    if (!cholmod_solve2(CHOLMOD_A, L_, &bs, nullptr, &X_, nullptr, &Y_, &E_, &cm_) || X_ == nullptr) {
+      x.setConstant(std::numeric_limits<double>::quiet_NaN());
+      return;
+    }
+    Eigen::Map<Vec> u(static_cast<double*>(X_->x), ns_);
+    const Eigen::Map<const Mat> B(static_cast<const double*>(Bd_->x), ns_, nb_);
+    const Eigen::Map<const Mat> Y(static_cast<const double*>(Yd_->x), ns_, nb_);
+    Vec rb = Eigen::Map<const Vec>(b + ns_, nb_);
+    rb.noalias() -= B.transpose() * u;
+    const Vec xb = border_ldlt_.solve(rb);
+    u.noalias() -= Y * xb;
+    for (int i = 0; i < n_; ++i) {
+      const int k = pinv_[i];
+      x(i) = k < ns_ ? u(k) : xb(k - ns_);
+    }
   }
 
   /// to(P(i)) = from(i) and back.
@@ -525,13 +665,14 @@ class CholmodSystem {
 
   /// A pattern matrix (values 0) with columns cols (ascending rows), symmetric storage stype.
   cholmod_sparse* pattern_matrix(const std::vector<std::vector<int>>& cols, std::size_t nnz, int stype) {
-    cholmod_sparse* M = cholmod_allocate_sparse(n_, n_, nnz, 1, 1, stype, CHOLMOD_REAL, &cm_);
+    const int n = static_cast<int>(cols.size());
+    cholmod_sparse* M = cholmod_allocate_sparse(n, n, nnz, 1, 1, stype, CHOLMOD_REAL, &cm_);
     if (M == nullptr) throw std::bad_alloc();
     int* Mp = static_cast<int*>(M->p);
     int* Mi = static_cast<int*>(M->i);
     double* Mx = static_cast<double*>(M->x);
     std::size_t pos = 0;
-    for (int j = 0; j < n_; ++j) {
+    for (int j = 0; j < n; ++j) {
       Mp[j] = static_cast<int>(pos);
       for (int i : cols[j]) {
         Mi[pos] = i;
@@ -539,12 +680,13 @@ class CholmodSystem {
         ++pos;
       }
     }
-    Mp[n_] = static_cast<int>(pos);
+    Mp[n] = static_cast<int>(pos);
     return M;
   }
 
-  /// CHOLMOD's fill-reducing order (its default choice among its methods) of the pattern.
-  std::vector<int> fill_reducing_order(const std::vector<std::vector<int>>& lower) {
+  /// CHOLMOD's fill-reducing order (its default choice among its methods) of the pattern of
+  /// size n.
+  std::vector<int> fill_reducing_order(const std::vector<std::vector<int>>& lower, int n) {
     std::size_t nnz = 0;
     for (const auto& r : lower) nnz += r.size();
     cholmod_sparse* T = pattern_matrix(lower, nnz, -1);
@@ -552,7 +694,7 @@ class CholmodSystem {
     cholmod_free_sparse(&T, &cm_);
     if (F == nullptr) throw std::runtime_error("barrier backend: CHOLMOD symbolic analysis failed");
     const int* p = static_cast<const int*>(F->Perm);
-    std::vector<int> perm(p, p + n_);
+    std::vector<int> perm(p, p + n);
     cholmod_free_factor(&F, &cm_);
     return perm;
   }
@@ -573,6 +715,15 @@ class CholmodSystem {
   cholmod_dense* X_ = nullptr;  ///< solve2 solution and workspaces (allocated by CHOLMOD)
   cholmod_dense* Y_ = nullptr;
   cholmod_dense* E_ = nullptr;
+  // The dense border (nb_ > 0; L_ is then the factor of the sparse part A_s alone).
+  int nb_ = 0;                  ///< border variables (the last nb_ permuted indices)
+  int ns_ = 0;                  ///< n − nb
+  cholmod_sparse As_{};         ///< A_s: a header over A_'s leading ns columns
+  cholmod_dense* Bd_ = nullptr; ///< B, dense ns × nb
+  cholmod_dense* Yd_ = nullptr; ///< Y = A_s⁻¹ B (and CHOLMOD's workspaces for it)
+  cholmod_dense* Ybw_ = nullptr;
+  cholmod_dense* Ebw_ = nullptr;
+  Eigen::LDLT<Mat> border_ldlt_;  ///< S = E − Bᵀ Y
 };
 
 /// rows[j]: j and the variables i > j that share a block with j, ascending (the lower pattern of
@@ -674,6 +825,8 @@ class Barrier {
   }
   const Vec& gradient() const { return g_; }
 
+  /// The Newton system's solver (tests: solve_pd_system).
+  CholmodSystem& system() { return sys_; }
   /// Dense copy of the Newton matrix (tests).
   Mat dense_hessian() {
     Mat H = Mat::Zero(ip_.nv, ip_.nv);
@@ -2262,7 +2415,17 @@ BarrierEvaluation evaluate_barrier(const Problem& problem, const Vec& x, double 
   return ev;
 }
 
-Mat evaluate_pd_matrix(const Problem& problem, const Vec& x, const std::vector<Mat>& X) {
+namespace {
+/// A Barrier at (x, X) with the primal–dual Newton matrix assembled (evaluate_pd_matrix,
+/// solve_pd_system); checks the input as they document.
+void assemble_at(const Vec& x, const std::vector<Mat>& X, const IProblem& ip, Barrier& bar) {
+  if (!bar.set_point(x)) throw std::invalid_argument("x is not strictly inside the blocks and bounds");
+  std::vector<Mat> Xi;
+  for (const IBlock& b : ip.blocks) Xi.push_back(X[b.original]);
+  bar.set_dual(Xi);
+  bar.assemble_pd_matrix();
+}
+void check_dual(const Problem& problem, const Vec& x, const std::vector<Mat>& X) {
   check_point(problem, x);
   if (X.size() != problem.blocks.size())
     throw std::invalid_argument("X has " + std::to_string(X.size()) + " blocks, the problem has " +
@@ -2271,14 +2434,33 @@ Mat evaluate_pd_matrix(const Problem& problem, const Vec& x, const std::vector<M
     if (X[k].rows() != problem.blocks[k].size || X[k].cols() != problem.blocks[k].size)
       throw std::invalid_argument("X[" + std::to_string(k) + "] is not " + std::to_string(problem.blocks[k].size) +
                                   " x " + std::to_string(problem.blocks[k].size));
+}
+}  // namespace
+
+Mat evaluate_pd_matrix(const Problem& problem, const Vec& x, const std::vector<Mat>& X) {
+  check_dual(problem, x, X);
   const IProblem ip = all_free_internal(problem, x);
   Barrier bar(ip);
-  if (!bar.set_point(x)) throw std::invalid_argument("x is not strictly inside the blocks and bounds");
-  std::vector<Mat> Xi;
-  for (const IBlock& b : ip.blocks) Xi.push_back(X[b.original]);
-  bar.set_dual(Xi);
-  bar.assemble_pd_matrix();
+  assemble_at(x, X, ip, bar);
   return bar.dense_hessian();
+}
+
+PdSystemSolve solve_pd_system(const Problem& problem, const Vec& x, const std::vector<Mat>& X, const Vec& rhs) {
+  check_dual(problem, x, X);
+  if (rhs.size() != problem.num_vars())
+    throw std::invalid_argument("rhs has " + std::to_string(rhs.size()) + " entries, the problem has " +
+                                std::to_string(problem.num_vars()) + " variables");
+  const IProblem ip = all_free_internal(problem, x);
+  Barrier bar(ip);
+  assemble_at(x, X, ip, bar);
+  PdSystemSolve out;
+  out.factorized = bar.system().factorize();
+  out.border = bar.system().border_size();
+  if (out.factorized) {
+    out.unrefined = bar.system().unrefined_solve(rhs);
+    out.solution = bar.system().solve(rhs);
+  }
+  return out;
 }
 
 std::unique_ptr<Backend> make_barrier_backend() { return std::make_unique<BarrierBackend>(); }

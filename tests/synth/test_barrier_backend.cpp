@@ -456,6 +456,67 @@ TEST_CASE("barrier: primal-dual Newton matrix against the dense formula", "[unit
   CHECK_THROWS_WITH(evaluate_pd_matrix(p, outside, X), Catch::Contains("strictly inside"));
 }
 
+TEST_CASE("barrier: the Newton system is solved to rounding with and without a dense border", "[unit][barrier]") {
+  // An arrowhead like the observer problems': every block has three variables of its own (the
+  // W_i) and shares two with all other blocks (P, γ). With 12 blocks the two shared variables
+  // meet all 38 and are eliminated as a dense border by their Schur complement; with 2 blocks
+  // every variable meets at least half of the 8 and the whole matrix is one CHOLMOD factor.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  for (const int blocks : {12, 2}) {
+    Problem p;
+    p.vars = {var("shared 0"), var("shared 1")};
+    for (int k = 0; k < blocks; ++k) {
+      Block b;
+      b.name = "rule " + std::to_string(k);
+      b.size = 6;
+      add_dense(b, -1, -6.0 * Mat::Identity(6, 6));
+      add_dense(b, 0, random_symmetric(rng, 6, 0.8));
+      add_dense(b, 1, random_symmetric(rng, 6, 0.8));
+      for (int a = 0; a < 3; ++a) {
+        p.vars.push_back(var("local " + std::to_string(k) + "." + std::to_string(a)));
+        add_dense(b, static_cast<int>(p.vars.size()) - 1, random_symmetric(rng, 6, 0.5));
+      }
+      p.blocks.push_back(b);
+    }
+    const int n = static_cast<int>(p.vars.size());
+    p.c = Vec::Ones(n);
+    p.epsilon = kEps;
+    const Vec x = 0.01 * Vec::Random(n);  // Z ≈ 6I: well inside every block
+    std::vector<Mat> X;
+    for (const Block& b : p.blocks) {
+      Mat A(b.size, b.size);
+      for (int i = 0; i < A.size(); ++i) A.data()[i] = g(rng);
+      X.push_back(A * A.transpose() + Mat::Identity(b.size, b.size));
+    }
+    Vec rhs(n);
+    for (int i = 0; i < n; ++i) rhs(i) = g(rng);
+    INFO(blocks << " blocks, " << n << " variables");
+    const PdSystemSolve sol = solve_pd_system(p, x, X, rhs);
+    REQUIRE(sol.factorized);
+    CHECK(sol.border == (blocks == 12 ? 2 : 0));
+    const Mat B = evaluate_pd_matrix(p, x, X);
+    const Vec dense = B.ldlt().solve(rhs);
+    // A backward-stable factorisation of this well-conditioned B (Z ≈ 6I, X ≻ I) leaves a
+    // residual of a few n·eps of ‖B‖‖x‖ (n = 38 here): 1e3 eps is that bound with room, and a
+    // wrong Schur complement or a wrong border permutation leaves O(1).
+    const double eps = std::numeric_limits<double>::epsilon();
+    const auto tol = [&](const Vec& v) {
+      return 1e3 * eps * (B.cwiseAbs().rowwise().sum().maxCoeff() * v.lpNorm<Eigen::Infinity>() + rhs.lpNorm<Eigen::Infinity>());
+    };
+    CHECK((B * sol.unrefined - rhs).lpNorm<Eigen::Infinity>() <= tol(sol.unrefined));
+    CHECK((B * sol.solution - rhs).lpNorm<Eigen::Infinity>() <= tol(sol.solution));
+    // And it is the solution: cond(B) is small, so the two solves agree to about cond·(that).
+    const double cond = [&] {
+      Eigen::SelfAdjointEigenSolver<Mat> es(B);
+      return es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff();
+    }();
+    REQUIRE(cond < 1e6);
+    CHECK((sol.solution - dense).lpNorm<Eigen::Infinity>() <= 1e3 * eps * cond * dense.lpNorm<Eigen::Infinity>());
+    CHECK_THROWS_WITH(solve_pd_system(p, x, X, Vec::Zero(n + 1)), Contains("rhs has"));
+  }
+}
+
 TEST_CASE("barrier: primal and primal-dual agree on a random structured problem", "[unit][barrier]") {
   // Random blocks over overlapping variable subsets, every variable in [−5, 5]: a compact
   // feasible set (x = 0 strictly inside), so a finite optimum that the two algorithms must agree

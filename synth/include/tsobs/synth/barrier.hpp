@@ -34,4 +34,16 @@ BarrierEvaluation evaluate_barrier(const Problem& problem, const Vec& x, double 
 /// or an x that is not strictly inside every block and bound.
 Mat evaluate_pd_matrix(const Problem& problem, const Vec& x, const std::vector<Mat>& X);
 
+/// That Newton matrix B factorised and B·dx = rhs solved as the backend does it: CHOLMOD, with
+/// a dense border (a few variables sharing a block with at least half of all the others, at
+/// most a quarter of the variables) eliminated by its Schur complement.
+struct PdSystemSolve {
+  bool factorized = false;  ///< the factorisation met no zero pivot
+  int border = 0;           ///< variables in the eliminated border (0: one factor of all of B)
+  Vec unrefined;            ///< the factor's solve alone
+  Vec solution;             ///< after the backend's iterative refinement against B
+};
+/// Throws std::invalid_argument as evaluate_pd_matrix does, and for an rhs of the wrong size.
+PdSystemSolve solve_pd_system(const Problem& problem, const Vec& x, const std::vector<Mat>& X, const Vec& rhs);
+
 }  // namespace tsobs::synth
