@@ -95,11 +95,13 @@ struct Fit {
 /// an iteration count only: it separates the cost of one Newton step from the growth of the
 /// iteration count), or the peak memory above the row's baseline.
 enum class FitOf { Time, TimePerIteration, Memory };
+/// Target 3's range of r (issue 5): the fit uses the synthetic rows in it.
+constexpr int kFitLo = 64, kFitHi = 4096;
 Fit fit_slope(const std::vector<Row>& rows, const std::string& solver, const char* key, FitOf of = FitOf::Time) {
   std::vector<double> x, y;
   Fit f;
   for (const Row& row : rows) {
-    if (row.family != "synthetic" || row.rules < 64 || row.rules > 4096) continue;
+    if (row.family != "synthetic" || row.rules < kFitLo || row.rules > kFitHi) continue;
     for (const SolverRecord& s : row.solvers) {
       if (s.solver != solver || s.skipped || !s.optimal()) continue;
       const double iterations = jnum(s.rep, "iterations");
@@ -465,7 +467,8 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
            << g(med(*fr2, "t_solve") / med(*best, "t_solve"), 3) << "x).\n";
       }
     }
-    os << "3. Slope of log t against log r over r in [64, 4096] <= 1.1, and memory linear in r, read as the same "
+    os << "3. Slope of log t against log r over r in [" << kFitLo << ", " << kFitHi
+       << "] <= 1.1 (met only by a fit over that whole range), and memory linear in r, read as the same "
           "bound on the slope of the peak RSS above the row's baseline (for a reference the peak is mostly its solver "
           "process's own, which does not load the model, and the baseline is still the tsobs child's; least squares, "
           "optimal runs of the synthetic family; the per-iteration and iteration columns split the solve into the cost of one iteration and the "
@@ -479,7 +482,12 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       const Fit fm = fit_slope(rows, solver, nullptr, FitOf::Memory);
       const std::string mem_range = fm.points >= 2 ? g(fm.v_lo, 3) + " -> " + g(fm.v_hi, 3) + " MB" : std::string();
       std::string verdict;
+      // A slope over part of the range (a solver not run, or not optimal, at its ends) does not
+      // meet a target stated for all of it: ipopt's 1.1 over r = 64…256 says nothing of 4096.
+      const bool whole_range = fe.r_lo == kFitLo && fe.r_hi == kFitHi;
       if (fe.points < 2) verdict = "n/a (fewer than 2 points)";
+      else if (fe.slope <= 1.1 && (fm.points < 2 || fm.slope <= 1.1) && !whole_range)
+        verdict = "n/a (slope <= 1.1 over r = " + std::to_string(fe.r_lo) + "-" + std::to_string(fe.r_hi) + " only)";
       else if (fe.slope <= 1.1 && (fm.points < 2 || fm.slope <= 1.1))
         verdict = fm.points < 2 ? "time met, memory n/a" : "met";
       else if (fe.slope > 1.1 && fm.points >= 2 && fm.slope > 1.1) verdict = "not met (time and memory)";
