@@ -57,7 +57,9 @@
 // the blocks of rule i): its Newton-matrix contribution is a dense v_k × v_k matrix on that
 // subset, and the Newton matrix is the sparse union of these (an arrowhead: the shared P, γ are
 // a dense border, the per-rule W_i diagonal blocks). The pattern is fixed, so CHOLMOD analyses
-// it once per phase and factorises numerically at each Newton step. A block's contribution
+// it once per phase and factorises numerically at each Newton step; where there is such a dense
+// border, CHOLMOD factorises the rest and the border is eliminated by its small dense Schur
+// complement (CholmodSystem, "The dense border"). A block's contribution
 // costs O(v_k·nnz(F)·n_k) to form G_kj = Z_k⁻¹ F_kj (and X_k F_kj) and 2 v_k² n_k² for
 // [tr(G_ki G_kj)] (one GEMM) — never the O(v_k² n_k³) of forming Z⁻¹F_iZ⁻¹ — so the cost of a
 // Newton step is linear in the number of rules.
@@ -379,9 +381,11 @@ std::vector<const std::vector<int>*> block_var_sets(const IProblem& ip) {
 }
 
 /// The sparse symmetric Newton matrix (fixed pattern) and its CHOLMOD factor: analysed once,
-/// factorised numerically per Newton step.
+/// factorised numerically per Newton step (with a dense border: the factor of the rest and the
+/// border's Schur complement, see "The dense border" below).
 /// Storage: the matrix permuted by CHOLMOD's fill-reducing order P (chosen once, on the
-/// pattern), upper triangle, analysed in natural order. cholmod_factorize then reads it as it is;
+/// pattern; with a border, the order of the rest followed by the border), upper triangle,
+/// analysed in natural order. cholmod_factorize then reads it as it is;
 /// with the lower triangle in original order it transposes and permutes it on every
 /// factorisation (cholmod_ptranspose: 4 % of the FJRM solve). position(), solve() and
 /// multiply() take original indices.
@@ -709,7 +713,7 @@ class CholmodSystem {
   std::vector<int> pinv_;  ///< original index → position in the permuted matrix
   cholmod_common cm_{};
   cholmod_sparse* A_ = nullptr;
-  cholmod_factor* L_ = nullptr;
+  cholmod_factor* L_ = nullptr;  ///< factor of the whole matrix, or with a border of A_s
   cholmod_dense* B_ = nullptr;  ///< right-hand side / multiply input
   cholmod_dense* P_ = nullptr;  ///< multiply output
   cholmod_dense* X_ = nullptr;  ///< solve2 solution and workspaces (allocated by CHOLMOD)
