@@ -498,7 +498,7 @@ TEST_CASE("barrier: the Newton system is solved to rounding with and without a d
     const Mat B = evaluate_pd_matrix(p, x, X);
     const Vec dense = B.ldlt().solve(rhs);
     // A backward-stable factorisation of this well-conditioned B (Z ≈ 6I, X ≻ I) leaves a
-    // residual of a few n·eps of ‖B‖‖x‖ (n = 38 here): 1e3 eps is that bound with room, and a
+    // residual of a few n·eps of ‖B‖‖x‖ (n <= 38 here): 1e3 eps is that bound with room, and a
     // wrong Schur complement or a wrong border permutation leaves O(1).
     const double eps = std::numeric_limits<double>::epsilon();
     const auto tol = [&](const Vec& v) {
