@@ -485,10 +485,11 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       // A slope over part of the range (a solver not run, or not optimal, at its ends) does not
       // meet a target stated for all of it: ipopt's 1.1 over r = 64…256 says nothing of 4096.
       const bool whole_range = fe.r_lo == kFitLo && fe.r_hi == kFitHi;
+      const bool within = fe.slope <= 1.1 && (fm.points < 2 || fm.slope <= 1.1);
       if (fe.points < 2) verdict = "n/a (fewer than 2 points)";
-      else if (fe.slope <= 1.1 && (fm.points < 2 || fm.slope <= 1.1) && !whole_range)
+      else if (within && !whole_range)
         verdict = "n/a (slope <= 1.1 over r = " + std::to_string(fe.r_lo) + "-" + std::to_string(fe.r_hi) + " only)";
-      else if (fe.slope <= 1.1 && (fm.points < 2 || fm.slope <= 1.1))
+      else if (within)
         verdict = fm.points < 2 ? "time met, memory n/a" : "met";
       else if (fe.slope > 1.1 && fm.points >= 2 && fm.slope > 1.1) verdict = "not met (time and memory)";
       else verdict = fe.slope > 1.1 ? "not met (time)" : "not met (memory)";

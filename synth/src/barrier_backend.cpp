@@ -426,7 +426,8 @@ class CholmodSystem {
         As_.nzmax = static_cast<std::size_t>(static_cast<const int*>(A_->p)[ns_]);
         L_ = cholmod_analyze(&As_, &cm_);
         if (L_ == nullptr) throw std::runtime_error("barrier backend: CHOLMOD symbolic analysis failed");
-        Bd_ = cholmod_allocate_dense(ns_, nb_, ns_, CHOLMOD_REAL, &cm_);
+        // Zeroed once: factorize_border writes the same (pattern) entries every time.
+        Bd_ = cholmod_zeros(ns_, nb_, CHOLMOD_REAL, &cm_);
         if (Bd_ == nullptr) throw std::bad_alloc();
       }
     } catch (...) {
@@ -613,8 +614,7 @@ class CholmodSystem {
     const int* Ap = static_cast<const int*>(A_->p);
     const int* Ai = static_cast<const int*>(A_->i);
     const double* Ax = static_cast<const double*>(A_->x);
-    double* bd = static_cast<double*>(Bd_->x);
-    std::fill(bd, bd + static_cast<std::size_t>(ns_) * nb_, 0.0);
+    double* bd = static_cast<double*>(Bd_->x);  // zero outside the pattern (constructor)
     Mat S = Mat::Zero(nb_, nb_);
     for (int j = 0; j < nb_; ++j)
       for (int p = Ap[ns_ + j]; p < Ap[ns_ + j + 1]; ++p) {
