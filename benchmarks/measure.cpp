@@ -2,6 +2,7 @@
 
 #include "measure.hpp"
 
+#include "tsobs/model/format.hpp"
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/synth/design.hpp"
@@ -25,8 +26,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 /// The benchmark's problem: lipschitz, max-beta, the bounds of the task, every other setting the
 /// synth default.
@@ -59,7 +58,7 @@ void parse_reference_factor_time(const std::string& solver, const std::string& t
       factor = std::strtod(m[1].str().c_str(), nullptr);
   }
   if (solver == "sdpa") factor = last_number(tail, std::regex(R"(Cholesky bMat\s*=\s*([0-9.eE+-]+))"));
-  out["t_factor"] = num(factor);
+  out["t_factor"] = json_number(factor);
 }
 
 synth::SolveStatus reference_status(const std::string& s) {
@@ -97,9 +96,9 @@ void certify_and_write(const TSModel& model, const synth::DesignSettings& settin
   g.verdict = verify::to_string(cert.verdict);
   g.margin = cert.margin;
   out["verdict"] = g.verdict;
-  out["cert_margin"] = num(cert.margin);
+  out["cert_margin"] = json_number(cert.margin);
   out["cert_message"] = cert.message;
-  out["beta"] = num(g.beta);
+  out["beta"] = json_number(g.beta);
   out["active_bounds"] = g.active_bounds;
   t = Clock::now();
   if (cert.verdict == verify::Verdict::Verified)
@@ -141,8 +140,8 @@ nlohmann::json run_task(const ChildTask& task) {
       out["t_solve"] = run.solve_time_s;
       out["t_recover"] = run.recover_time_s;
       out["t_factor"] = nullptr;  // not exposed by the backends
-      out["objective"] = num(run.objective);
-      out["worst_lambda_max"] = num(run.result.worst_lambda_max);
+      out["objective"] = json_number(run.objective);
+      out["worst_lambda_max"] = json_number(run.result.worst_lambda_max);
     } else {
       auto t = Clock::now();
       run.formulation = synth::build_formulation(model, settings);
@@ -162,7 +161,7 @@ nlohmann::json run_task(const ChildTask& task) {
       out["status"] = rr.status;
       out["raw_status"] = rr.raw_status;
       out["message"] = rr.message;
-      out["objective"] = num(rr.objective);
+      out["objective"] = json_number(rr.objective);
       out["iterations"] = rr.iterations >= 0 ? nlohmann::json(rr.iterations) : nlohmann::json(nullptr);
       parse_reference_factor_time(task.solver, rr.output_tail, out);
       if (rr.status != "optimal") out["output_tail"] = rr.output_tail;
@@ -178,7 +177,7 @@ nlohmann::json run_task(const ChildTask& task) {
         run.objective = run.formulation.problem.c.dot(rr.x);
         run.result.x = rr.x;
         run.result.worst_lambda_max = run.formulation.problem.worst_violation(rr.x) - run.formulation.problem.epsilon;
-        out["worst_lambda_max"] = num(run.result.worst_lambda_max);
+        out["worst_lambda_max"] = json_number(run.result.worst_lambda_max);
       }
       run.recover_time_s = since(t);
       out["t_recover"] = run.recover_time_s;

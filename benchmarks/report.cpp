@@ -3,6 +3,8 @@
 #include "bench.hpp"
 #include "families.hpp"
 
+#include "tsobs/model/format.hpp"
+
 #include <sys/resource.h>
 #include <sys/utsname.h>
 #include <unistd.h>
@@ -41,26 +43,13 @@ std::string run_command(const std::string& cmd) {
   return out;
 }
 
-std::string g(double v, int digits = 4) {
-  if (!std::isfinite(v)) return "";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
+// The report's cells: empty where a value is missing (NaN or infinite).
+std::string g(double v, int digits = 4) { return std::isfinite(v) ? fmt(v, digits) : ""; }
 std::string secs(double v) {
   if (!std::isfinite(v)) return "";
-  char buf[64];
-  if (v < 0.01) std::snprintf(buf, sizeof buf, "%.2g", v);
-  else if (v < 100) std::snprintf(buf, sizeof buf, "%.3g", v);
-  else std::snprintf(buf, sizeof buf, "%.0f", v);
-  return buf;
+  return v < 0.01 ? fmt(v, 2) : v < 100 ? fmt(v, 3) : fmt_fixed(v, 0);
 }
-std::string sci(double v) {
-  if (!std::isfinite(v)) return "";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.1e", v);
-  return buf;
-}
+std::string sci(double v) { return std::isfinite(v) ? fmt_sci(v, 1) : ""; }
 
 double jnum(const nlohmann::json& j, const char* key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>() : kNaN;

@@ -282,11 +282,11 @@ int run_design(const DesignCommand& opts) {
   j["finished"] = finished;
   j["raw_status"] = run.result.raw_status;
   j["raw_status_name"] = run.result.raw_status_name;
-  j["objective"] = num_or_null(run.objective);
+  j["objective"] = json_number(run.objective);
   j["iterations"] = run.result.iterations;
   j["solve_time_s"] = run.solve_time_s;
-  j["beta_required"] = num_or_null(beta_req);
-  j["beta_required_lower"] = num_or_null(beta_req_lower);
+  j["beta_required"] = json_number(beta_req);
+  j["beta_required_lower"] = json_number(beta_req_lower);
 
   std::string verdict = "inconclusive";
   bool observer_proved = false;
@@ -374,11 +374,11 @@ int run_design(const DesignCommand& opts) {
     rep << "Observer guarantee: " << (observer_proved ? "PROVED" : "NOT proved") << " - "
         << (finished ? cert.guarantee : std::string("nothing is claimed for a stopped run")) << "\n";
     j["alpha"] = g.alpha;
-    j["beta"] = num_or_null(g.beta);
+    j["beta"] = json_number(g.beta);
     j["margin"] = cert.margin;
     j["proof_bound"] = cert.proof_bound;
     j["max_real_eig"] = cert.max_real_eig_rules;
-    j["cond_P"] = num_or_null(g.cond_P);
+    j["cond_P"] = json_number(g.cond_P);
     j["active_bounds"] = limits;
     j["guarantee"] = cert.guarantee;
     j["message"] = cert.message;

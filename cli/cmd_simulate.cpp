@@ -43,7 +43,7 @@ Vec to_vec(const std::vector<double>& v, int n, const char* flag) {
 
 nlohmann::json vec_json(const Vec& v) {
   nlohmann::json a = nlohmann::json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(num_or_null(v(i)));
+  for (int i = 0; i < v.size(); ++i) a.push_back(json_number(v(i)));
   return a;
 }
 
@@ -80,16 +80,16 @@ int run_simulate(const SimulateOptions& o) {
     j["relative_error"] = vec_json(r.relative_error);
     j["final_error"] = vec_json(r.final_error);
     j["rms_error"] = vec_json(r.rms_error);
-    j["empirical_decay_rate"] = num_or_null(r.empirical_decay_rate);
+    j["empirical_decay_rate"] = json_number(r.empirical_decay_rate);
     j["certified_alpha"] = r.certified_alpha;
-    j["time_in_domain"] = num_or_null(r.time_in_domain);
-    j["estimate_time_in_domain"] = num_or_null(r.estimate_time_in_domain);
+    j["time_in_domain"] = json_number(r.time_in_domain);
+    j["estimate_time_in_domain"] = json_number(r.estimate_time_in_domain);
     j["first_exit_time"] = r.first_exit_time;
     j["steps"] = r.steps;
     j["rejected_steps"] = r.rejected_steps;
     if (o.monte_carlo > 0)
       j["monte_carlo"] = {{"runs", mc.runs}, {"converged", mc.converged}, {"share_converged", mc.share_converged},
-                          {"worst_final_error", num_or_null(mc.worst_final_error)}, {"blown_up", mc.blown_up}};
+                          {"worst_final_error", json_number(mc.worst_final_error)}, {"blown_up", mc.blown_up}};
     std::cout << j.dump(2) << "\n";
   } else {
     std::cout << "Simulation of " << model.name << " with " << o.gains_path << " (condition " << g.condition

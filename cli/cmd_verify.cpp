@@ -42,8 +42,8 @@ int run_verify(const VerifyOptions& o) {
     j["max_real_eig_combinations"] = c.max_real_eig_combinations;
     j["condition"] = g.condition;
     j["alpha"] = g.alpha;
-    j["beta"] = num_or_null(g.beta);
-    j["beta_required"] = num_or_null(g.beta_required);
+    j["beta"] = json_number(g.beta);
+    j["beta_required"] = json_number(g.beta_required);
     j["observer_proved"] = proved;
     j["guarantee"] = c.guarantee;
     j["blocks"] = nlohmann::json::array();

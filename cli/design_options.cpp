@@ -1,5 +1,7 @@
 #include "design_options.hpp"
 
+#include "tsobs/model/format.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -21,17 +23,11 @@ std::optional<double> parse_bound(const std::string& s, const char* flag) {
   return v;
 }
 
-std::string shown(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
 }  // namespace
 
 CLI::Validator finite_number(const std::string& what, double lo, bool lo_strict, std::optional<double> hi_strict) {
-  std::string range = std::string(lo_strict ? "> " : ">= ") + shown(lo);
-  if (hi_strict) range = "in " + std::string(lo_strict ? "(" : "[") + shown(lo) + ", " + shown(*hi_strict) + ")";
+  std::string range = std::string(lo_strict ? "> " : ">= ") + tsobs::fmt(lo);
+  if (hi_strict) range = "in " + std::string(lo_strict ? "(" : "[") + tsobs::fmt(lo) + ", " + tsobs::fmt(*hi_strict) + ")";
   const std::string expect = "expected " + what + ", a finite number " + range;
   return CLI::Validator(
       [=](std::string& s) -> std::string {

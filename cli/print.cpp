@@ -10,21 +10,6 @@
 
 namespace tsobs::cli {
 
-std::string fmt(double v, int digits) {
-  if (std::isnan(v)) return "n/a";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
-
-std::string fmt_complex(std::complex<double> z, int digits) {
-  const double scale = std::max(1.0, std::abs(z));
-  if (std::abs(z.imag()) <= 1e-12 * scale) return fmt(z.real(), digits);
-  std::ostringstream s;
-  s << fmt(z.real(), digits) << (z.imag() < 0 ? " - " : " + ") << fmt(std::abs(z.imag()), digits) << "i";
-  return s.str();
-}
-
 std::string rule_label(const TSModel& model, int rule) {
   std::ostringstream s;
   s << "rule " << rule + 1;
@@ -38,10 +23,6 @@ std::string rule_label(const TSModel& model, int rule) {
   return s.str();
 }
 
-nlohmann::json num_or_null(double v) {
-  if (!std::isfinite(v)) return nullptr;
-  return v;
-}
 
 void print_model(std::ostream& os, const TSModel& model) {
   os << "Model " << model.name << ": " << model.n() << " states, " << model.m() << " input(s), "
@@ -91,7 +72,7 @@ void print_model(std::ostream& os, const TSModel& model) {
       std::complex<double> ev = es.eigenvalues()(k);
       if (std::abs(ev.real()) < tiny) ev.real(0.0);
       if (std::abs(ev.imag()) < tiny) ev.imag(0.0);
-      os << "  " << fmt_complex(ev);
+      os << "  " << fmt_complex(ev, 4, 1e-12 * std::max(1.0, std::abs(ev)));
     }
     os << "\n";
   }

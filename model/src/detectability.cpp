@@ -10,6 +10,7 @@
 //     it is attached.
 
 #include "tsobs/model/detectability.hpp"
+#include "tsobs/model/format.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -302,24 +303,9 @@ void rule_modes(int rule, const Mat& A, const Mat& C, const DetectabilitySetting
 // ---------------------------------------------------------------------------------------------
 // Readable descriptions
 
-std::string fmt(double x, double zero) {
-  if (std::abs(x) <= zero) return "0";
-  std::ostringstream os;
-  os.precision(4);
-  os << x;
-  return os.str();
-}
-
-std::string fmt(cd z, double zero) {
-  const double re = std::abs(z.real()) <= zero ? 0.0 : z.real();
-  const double im = std::abs(z.imag()) <= zero ? 0.0 : z.imag();
-  if (im == 0.0) return fmt(re, zero);
-  std::ostringstream os;
-  os.precision(4);
-  if (re != 0.0) os << re << (im > 0 ? "+" : "-") << std::abs(im) << "i";
-  else os << im << "i";
-  return os.str();
-}
+/// Four significant digits, |·| <= zero shown as 0 (the descriptions' numbers).
+std::string readable(double x, double zero) { return fmt_clean(x, 4, zero); }
+std::string readable(cd z, double zero) { return fmt_complex(z, 4, zero); }
 
 /// A basis of span(V) that reads well: reduced-row-echelon-like (pivot columns taken in state
 /// order when their entry is at least half the largest remaining one, so multipliers stay
@@ -361,7 +347,7 @@ std::string combination(const Vec& c, const std::vector<std::string>& names) {
     const double mag = std::abs(c(i));
     if (s.empty()) s += neg ? "-" : "";
     else s += neg ? " - " : " + ";
-    if (std::abs(mag - 1.0) > kDescriptionZero) s += fmt(mag, 0.0) + "*";
+    if (std::abs(mag - 1.0) > kDescriptionZero) s += readable(mag, 0.0) + "*";
     s += names[static_cast<std::size_t>(i)];
   }
   return s;
@@ -421,7 +407,7 @@ bool same_spectrum(const CVec& a, const CVec& b, double tol) {
 
 std::string spectrum_text(const CVec& ev, double zero) {
   std::vector<std::string> parts;
-  for (Eigen::Index i = 0; i < ev.size(); ++i) parts.push_back(fmt(ev(i), zero));
+  for (Eigen::Index i = 0; i < ev.size(); ++i) parts.push_back(readable(ev(i), zero));
   if (parts.size() == 1) return "eigenvalue " + parts[0];
   return "eigenvalues {" + join(parts, ", ") + "}";
 }
@@ -478,7 +464,7 @@ std::string subspace_line(const DetectabilityReport& rep, const DescriptionData&
           worst = re[i](j).real();
           at = i;
         }
-    s += "eigenvalues differ by rule (largest real part " + fmt(worst, zero) + " in rule " +
+    s += "eigenvalues differ by rule (largest real part " + readable(worst, zero) + " in rule " +
          std::to_string(at + 1) + ")";
   }
   if (k > 1) {
@@ -492,9 +478,9 @@ std::string subspace_line(const DetectabilityReport& rep, const DescriptionData&
     const double limit = -alpha - rep.tolerance;
     if (worst >= limit && rule_worst < limit)
       s += ", but the average rule restricted to it has an eigenvalue with real part " +
-           fmt(worst, zero) + " (no common Lyapunov matrix on this subspace)";
+           readable(worst, zero) + " (no common Lyapunov matrix on this subspace)";
     else if (!all_same)
-      s += ", average rule: largest real part " + fmt(worst, zero);
+      s += ", average rule: largest real part " + readable(worst, zero);
   }
   s += ", " + from_outputs(d.outputs);
   return s;
@@ -519,7 +505,7 @@ std::string describe(const DetectabilityReport& rep, const DescriptionData& d, d
       continue;
     }
     std::string line = "rule " + std::to_string(m.rule + 1) + ": eigenvalue " +
-                       fmt(m.eigenvalue, zero) + " " + from_outputs(d.outputs);
+                       readable(m.eigenvalue, zero) + " " + from_outputs(d.outputs);
     if (m.eigenvector.imag().norm() <= kDescriptionZero) {
       const Mat Bv = readable_basis(m.eigenvector.real().normalized());
       line += " (along " + combination(Bv.col(0), d.states) + ")";
@@ -618,7 +604,7 @@ std::optional<InfeasibilityCertificate> build_certificate(const std::vector<Mat>
                            line + "; Z_i = V S V^T in every rule (S from an eigenvector of " +
                                (src == &Rbar ? std::string("the average rule") : "one rule") +
                                " restricted to V, eigenvalue " +
-                               fmt(es.eigenvalues()(j), std::max(delta, 1e-300)) + ")");
+                               readable(es.eigenvalues()(j), std::max(delta, 1e-300)) + ")");
         if (cert) return cert;
       }
     }
@@ -638,8 +624,8 @@ std::optional<InfeasibilityCertificate> build_certificate(const std::vector<Mat>
     std::vector<Mat> Z(r, Mat::Zero(n, n));
     Z[static_cast<std::size_t>(m.rule)] = (m.eigenvector * m.eigenvector.adjoint()).real();
     auto cert = finish(std::move(Z), "rule " + std::to_string(m.rule + 1) + ": eigenvalue " +
-                                         fmt(m.eigenvalue, zero) + " " + from_outputs(d.outputs) +
-                                         " with Re >= -alpha = " + fmt(-s.alpha, 0.0) +
+                                         readable(m.eigenvalue, zero) + " " + from_outputs(d.outputs) +
+                                         " with Re >= -alpha = " + readable(-s.alpha, 0.0) +
                                          "; Z = Re(v v^H) in that rule, 0 in the others");
     if (cert) return cert;
   }
@@ -811,7 +797,7 @@ TSModel quotient_model(const TSModel& model, const DetectabilityReport& report) 
       if (res > limit)
         throw std::invalid_argument("report: A[" + std::to_string(i) +
                                     "] does not leave the report's subspace V invariant (residual " +
-                                    fmt(res, 0.0) + " > " + fmt(limit, 0.0) +
+                                    readable(res, 0.0) + " > " + readable(limit, 0.0) +
                                     "); was the report made for this model?");
     }
   }

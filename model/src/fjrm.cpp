@@ -1,6 +1,7 @@
 // Flexible-joint robot manipulator: plant, exact T-S model, mismatch bounds (DESIGN.md §1–§3;
 // Electronics 2022, 11, 1569, Eqs 1–27, Tables 2–4).
 #include "tsobs/model/fjrm.hpp"
+#include "tsobs/model/format.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -14,18 +15,12 @@ namespace tsobs {
 
 namespace {
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 void check_param(double v, const char* name, bool strictly_positive) {
   const std::string f = std::string("parameters.") + name;
-  if (!std::isfinite(v)) throw std::invalid_argument(f + ": must be finite, got " + num(v));
-  if (strictly_positive && !(v > 0.0)) throw std::invalid_argument(f + ": an inertia must be > 0, got " + num(v));
+  if (!std::isfinite(v)) throw std::invalid_argument(f + ": must be finite, got " + fmt(v, kRoundTripDigits));
+  if (strictly_positive && !(v > 0.0)) throw std::invalid_argument(f + ": an inertia must be > 0, got " + fmt(v, kRoundTripDigits));
   if (!strictly_positive && v < 0.0)
-    throw std::invalid_argument(f + ": stiffness, damping and friction must be >= 0, got " + num(v));
+    throw std::invalid_argument(f + ": stiffness, damping and friction must be >= 0, got " + fmt(v, kRoundTripDigits));
 }
 
 /// Range of the deflection d = x1 − x2 over a full-coordinate box.
@@ -43,7 +38,7 @@ void validate_domain(const Box& b) {
     const std::string f = "domain.x" + std::to_string(j + 1);
     if (!std::isfinite(b.lo(j)) || !std::isfinite(b.hi(j))) throw std::invalid_argument(f + ": non-finite bound");
     if (!(b.lo(j) < b.hi(j)))
-      throw std::invalid_argument(f + ": min (" + num(b.lo(j)) + ") >= max (" + num(b.hi(j)) + ")");
+      throw std::invalid_argument(f + ": min (" + fmt(b.lo(j), kRoundTripDigits) + ") >= max (" + fmt(b.hi(j), kRoundTripDigits) + ")");
   }
 }
 
@@ -195,7 +190,7 @@ TSModel make_fjrm_model(const FjrmOptions& o) {
   if (!std::isfinite(o.u_min) || !std::isfinite(o.u_max))
     throw std::invalid_argument("input_range: non-finite bound");
   if (o.u_min > o.u_max)
-    throw std::invalid_argument("input_range: u_min (" + num(o.u_min) + ") > u_max (" + num(o.u_max) + ")");
+    throw std::invalid_argument("input_range: u_min (" + fmt(o.u_min, kRoundTripDigits) + ") > u_max (" + fmt(o.u_max, kRoundTripDigits) + ")");
 
   auto plant = std::make_shared<FjrmPlant>(o.params, o.coordinates, o.premises);
   const FjrmParams& p = o.params;
@@ -235,7 +230,7 @@ TSModel make_fjrm_model(const FjrmOptions& o) {
   const double zmin = plant->z(dr.abs_min());
   const double zmax = plant->z(dmax);
   if (!(zmax > zmin))
-    throw std::invalid_argument("domain: z(d) is constant over the deflection range [" + num(dr.lo) + ", " + num(dr.hi) +
+    throw std::invalid_argument("domain: z(d) is constant over the deflection range [" + fmt(dr.lo, kRoundTripDigits) + ", " + fmt(dr.hi, kRoundTripDigits) +
                                 "] (k2 = k3 = 0?): the joint is linear there, a one-rule model describes it");
 
   // A(z) = A_free + z·(deflection pattern): in row 4 (x4') the joint torque acts with −1/Jm on

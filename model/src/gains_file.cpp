@@ -1,6 +1,9 @@
 // Gains file, schema version 1 (docs/gains-file.md; DESIGN.md §7): JSON (de)serialisation with
 // field-named errors, and the atomic write that never leaves a half-written or clobbered file.
 #include "tsobs/model/gains_file.hpp"
+#include "tsobs/model/format.hpp"
+
+#include "tsobs/model/condition.hpp"
 
 #include "tsobs/model/model_file.hpp"
 
@@ -34,13 +37,12 @@ namespace {
   throw GainsFileError(detail::printable((field.empty() ? std::string("(root)") : field) + ": " + what));
 }
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+/// The condition names of the shared table (condition.hpp).
+std::vector<std::string> condition_name_list() {
+  std::vector<std::string> v;
+  for (const ConditionInfo& c : conditions()) v.push_back(c.name);
+  return v;
 }
-
-const std::vector<std::string> kConditions = {"nominal", "lipschitz", "structured", "dmvt"};
 const std::vector<std::string> kObjectives = {"feasible", "max-beta", "max-alpha"};
 const std::vector<std::string> kVerdicts = {"verified", "infeasible", "inconclusive"};
 const std::vector<std::string> kKeys = {
@@ -59,9 +61,8 @@ bool one_of(const std::string& s, const std::vector<std::string>& v) {
 }
 
 /// NaN is written as null (JSON has no NaN) and read back as NaN.
-json nullable(double v) { return std::isnan(v) ? json(nullptr) : json(v + 0.0); }
 
-double get_nullable(const json& j, const std::string& field) {
+double get_json_number(const json& j, const std::string& field) {
   if (j.is_null()) return std::numeric_limits<double>::quiet_NaN();
   if (j.is_number()) {
     const double v = j.get<double>();
@@ -74,7 +75,7 @@ double get_nullable(const json& j, const std::string& field) {
 
 double get_finite(const json& j, const std::string& field) {
   if (j.is_null()) fail(field, "null (NaN) is not allowed here");
-  return get_nullable(j, field);
+  return get_json_number(j, field);
 }
 
 /// Every string of a gains file is printed by verify/simulate (names, backend, bounds): no
@@ -103,7 +104,7 @@ bool is_fingerprint(const std::string& s) {
 
 void check_nonneg_or_nan(double v, const std::string& field) {
   if (std::isnan(v)) return;
-  if (!std::isfinite(v) || v < 0.0) fail(field, "must be NaN (unknown) or a finite number >= 0, got " + num(v));
+  if (!std::isfinite(v) || v < 0.0) fail(field, "must be NaN (unknown) or a finite number >= 0, got " + fmt(v, kRoundTripDigits));
 }
 
 /// Dimension-free consistency: P square, every G with P's row count and the same columns.
@@ -140,17 +141,6 @@ class DeferTerminationSignals {
   bool active_ = false;
 };
 
-std::string read_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw GainsFileError(path + ": is a directory, not a gains file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw GainsFileError(path + ": cannot open (" + std::strerror(errno) + ")");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw GainsFileError(path + ": read error");
-  return ss.str();
-}
-
 }  // namespace
 
 void GainsFile::validate(int n, int p, int rules) const {
@@ -161,8 +151,8 @@ void GainsFile::validate(int n, int p, int rules) const {
     fail("schema_version", std::to_string(schema_version) + ", expected " + std::to_string(kGainsSchemaVersion));
   if (!is_fingerprint(model_fingerprint))
     fail("model_fingerprint", "'" + model_fingerprint + "' is not of the form fnv1a64:<16 hex digits>");
-  if (!one_of(condition, kConditions))
-    fail("condition", "'" + condition + "' (expected one of: " + join_list(kConditions) + ")");
+  if (const std::vector<std::string> names = condition_name_list(); !one_of(condition, names))
+    fail("condition", "'" + condition + "' (expected one of: " + join_list(names) + ")");
   if (!one_of(objective, kObjectives))
     fail("objective", "'" + objective + "' (expected one of: " + join_list(kObjectives) + ")");
   if (!one_of(verdict, kVerdicts)) fail("verdict", "'" + verdict + "' (expected one of: " + join_list(kVerdicts) + ")");
@@ -176,7 +166,7 @@ void GainsFile::validate(int n, int p, int rules) const {
   // 1e-12 relative covers that up to n ≈ 4500 and is far below any real asymmetry.
   const double scale = std::max(1.0, P.cwiseAbs().maxCoeff());
   const double asym = (P - P.transpose()).cwiseAbs().maxCoeff();
-  if (asym > 1e-12 * scale) fail("P", "not symmetric (max |P - Pᵀ| = " + num(asym) + ")");
+  if (asym > 1e-12 * scale) fail("P", "not symmetric (max |P - Pᵀ| = " + fmt(asym, kRoundTripDigits) + ")");
 
   const std::size_t expected = common_gain ? 1 : static_cast<std::size_t>(rules);
   if (G.size() != expected)
@@ -189,15 +179,15 @@ void GainsFile::validate(int n, int p, int rules) const {
                   std::to_string(n) + "x" + std::to_string(p));
     if (!G[i].allFinite()) fail(f, "has non-finite entries");
   }
-  if (!std::isfinite(alpha) || alpha < 0.0) fail("alpha", "must be finite and >= 0, got " + num(alpha));
+  if (!std::isfinite(alpha) || alpha < 0.0) fail("alpha", "must be finite and >= 0, got " + fmt(alpha, kRoundTripDigits));
   check_nonneg_or_nan(beta, "beta");
   check_nonneg_or_nan(beta_required, "beta_required");
   check_nonneg_or_nan(beta_required_lower, "beta_required_lower");
-  if (!std::isnan(margin) && !std::isfinite(margin)) fail("margin", "must be NaN or finite, got " + num(margin));
+  if (!std::isnan(margin) && !std::isfinite(margin)) fail("margin", "must be NaN or finite, got " + fmt(margin, kRoundTripDigits));
   if (!std::isnan(cond_P) && !(std::isfinite(cond_P) && cond_P > 0.0))
-    fail("cond_P", "must be NaN or a finite number > 0, got " + num(cond_P));
-  if (!std::isfinite(solve_time_s) || solve_time_s < 0.0) fail("solve_time_s", "must be finite and >= 0, got " + num(solve_time_s));
-  if (!std::isfinite(total_time_s) || total_time_s < 0.0) fail("total_time_s", "must be finite and >= 0, got " + num(total_time_s));
+    fail("cond_P", "must be NaN or a finite number > 0, got " + fmt(cond_P, kRoundTripDigits));
+  if (!std::isfinite(solve_time_s) || solve_time_s < 0.0) fail("solve_time_s", "must be finite and >= 0, got " + fmt(solve_time_s, kRoundTripDigits));
+  if (!std::isfinite(total_time_s) || total_time_s < 0.0) fail("total_time_s", "must be finite and >= 0, got " + fmt(total_time_s, kRoundTripDigits));
   if (iterations < 0) fail("iterations", "must be >= 0, got " + std::to_string(iterations));
 }
 
@@ -215,17 +205,17 @@ json gains_to_json(const GainsFile& g) {
   for (const Mat& Gi : g.G) G.push_back(matrix_to_json(Gi));
   j["G"] = G;
   j["common_gain"] = g.common_gain;
-  j["alpha"] = nullable(g.alpha);
-  j["beta"] = nullable(g.beta);
-  j["beta_required"] = nullable(g.beta_required);
-  j["beta_required_lower"] = nullable(g.beta_required_lower);
-  j["margin"] = nullable(g.margin);
+  j["alpha"] = json_number(g.alpha);
+  j["beta"] = json_number(g.beta);
+  j["beta_required"] = json_number(g.beta_required);
+  j["beta_required_lower"] = json_number(g.beta_required_lower);
+  j["margin"] = json_number(g.margin);
   j["verdict"] = g.verdict;
   j["backend"] = g.backend;
-  j["solve_time_s"] = nullable(g.solve_time_s);
-  j["total_time_s"] = nullable(g.total_time_s);
+  j["solve_time_s"] = json_number(g.solve_time_s);
+  j["total_time_s"] = json_number(g.total_time_s);
   j["iterations"] = g.iterations;
-  j["cond_P"] = nullable(g.cond_P);
+  j["cond_P"] = json_number(g.cond_P);
   j["active_bounds"] = g.active_bounds;
   return j;
 }
@@ -279,10 +269,10 @@ GainsFile gains_from_json(const json& j) {
       fail("options", "nested deeper than " + std::to_string(detail::kMaxJsonDepth) + " levels");
     g.options = o;
   }
-  if (j.contains("beta")) g.beta = get_nullable(j["beta"], "beta");
-  if (j.contains("beta_required")) g.beta_required = get_nullable(j["beta_required"], "beta_required");
-  if (j.contains("beta_required_lower")) g.beta_required_lower = get_nullable(j["beta_required_lower"], "beta_required_lower");
-  if (j.contains("margin")) g.margin = get_nullable(j["margin"], "margin");
+  if (j.contains("beta")) g.beta = get_json_number(j["beta"], "beta");
+  if (j.contains("beta_required")) g.beta_required = get_json_number(j["beta_required"], "beta_required");
+  if (j.contains("beta_required_lower")) g.beta_required_lower = get_json_number(j["beta_required_lower"], "beta_required_lower");
+  if (j.contains("margin")) g.margin = get_json_number(j["margin"], "margin");
   if (j.contains("verdict")) g.verdict = get_string(j["verdict"], "verdict");
   if (j.contains("backend")) g.backend = get_string(j["backend"], "backend");
   if (j.contains("solve_time_s")) g.solve_time_s = get_finite(j["solve_time_s"], "solve_time_s");
@@ -296,7 +286,7 @@ GainsFile gains_from_json(const json& j) {
       fail("iterations", "out of range, got " + it.dump());
     g.iterations = it.get<int>();
   }
-  if (j.contains("cond_P")) g.cond_P = get_nullable(j["cond_P"], "cond_P");
+  if (j.contains("cond_P")) g.cond_P = get_json_number(j["cond_P"], "cond_P");
   if (j.contains("active_bounds")) {
     const json& a = j["active_bounds"];
     if (!a.is_array()) fail("active_bounds", std::string("expected an array of strings, got ") + a.type_name());
@@ -308,7 +298,7 @@ GainsFile gains_from_json(const json& j) {
 }
 
 GainsFile load_gains_file(const std::string& path) {
-  const std::string text = read_file(path);
+  const std::string text = detail::read_text_file<GainsFileError>(path, "gains file");
   json j;
   try {
     j = detail::parse_json_text(text);

@@ -10,7 +10,12 @@
 //    parse fine and then overflow an 8 MB stack as soon as the value is copied or printed.
 #include <nlohmann/json.hpp>
 
+#include <cerrno>
 #include <cstddef>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -59,6 +64,21 @@ inline std::string printable(const std::string& s) {
     }
   }
   return out;
+}
+
+/// The whole of a model or gains file (`what`: "model file", "gains file"), bytes as they are:
+/// the JSON reader decides what they mean. Throws Error (a std::invalid_argument) naming the
+/// path for a directory, a file that cannot be opened and a read error.
+template <class Error>
+std::string read_text_file(const std::string& path, const char* what) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw Error(path + ": is a directory, not a " + what);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw Error(path + ": read error");
+  return ss.str();
 }
 
 /// True when `s` has a control character (see printable).

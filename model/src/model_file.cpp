@@ -1,6 +1,7 @@
 // Model files (DESIGN.md §7): parsing with exhaustive, field-named validation, and the canonical
 // form behind the model fingerprint.
 #include "tsobs/model/model_file.hpp"
+#include "tsobs/model/format.hpp"
 
 #include "tsobs/model/fjrm.hpp"
 
@@ -33,12 +34,6 @@ namespace {
 
 std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
 std::string at(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 std::string list(const std::vector<std::string>& names) {
   std::string s;
@@ -125,7 +120,7 @@ int index_of(const std::vector<std::string>& names, const std::string& s) {
 /// difference overflows (−1e308, 1e308) every membership came out 0 or NaN instead of summing to 1.
 void check_width(double lo, double hi, const std::string& field) {
   if (!std::isfinite(hi - lo))
-    fail(field, "range [" + num(lo) + ", " + num(hi) + "] too wide: max - min overflows a double");
+    fail(field, "range [" + fmt(lo, kRoundTripDigits) + ", " + fmt(hi, kRoundTripDigits) + "] too wide: max - min overflows a double");
 }
 
 /// [lo, hi] with lo < hi.
@@ -133,7 +128,7 @@ std::pair<double, double> get_interval(const json& j, const std::string& field) 
   if (!j.is_array() || j.size() != 2) fail(field, "expected [min, max]");
   const double lo = get_number(j[0], at(field, 0));
   const double hi = get_number(j[1], at(field, 1));
-  if (!(lo < hi)) fail(field, "min (" + num(lo) + ") >= max (" + num(hi) + ")");
+  if (!(lo < hi)) fail(field, "min (" + fmt(lo, kRoundTripDigits) + ") >= max (" + fmt(hi, kRoundTripDigits) + ")");
   check_width(lo, hi, field);
   return {lo, hi};
 }
@@ -222,7 +217,7 @@ TSModel general_from_json(const json& j) {
       if (!names.insert(pr.name).second) fail(join(f, "name"), "duplicate premise name '" + pr.name + "'");
       pr.min = get_number(require(ps[k], f, "min"), join(f, "min"));
       pr.max = get_number(require(ps[k], f, "max"), join(f, "max"));
-      if (!(pr.min < pr.max)) fail(f, "min (" + num(pr.min) + ") >= max (" + num(pr.max) + ")");
+      if (!(pr.min < pr.max)) fail(f, "min (" + fmt(pr.min, kRoundTripDigits) + ") >= max (" + fmt(pr.max, kRoundTripDigits) + ")");
       check_width(pr.min, pr.max, f);
       const std::string fc = join(f, "coeffs");
       const json& c = require_object(require(ps[k], f, "coeffs"), fc);
@@ -299,7 +294,7 @@ TSModel general_from_json(const json& j) {
     if (x.E.rows() == 0) fail("mismatch.E", "no rows");
     if (mm.contains("beta")) {
       const double b = get_number(mm["beta"], "mismatch.beta");
-      if (b < 0.0) fail("mismatch.beta", "must be >= 0, got " + num(b));
+      if (b < 0.0) fail("mismatch.beta", "must be >= 0, got " + fmt(b, kRoundTripDigits));
       m.beta_required_structured = b;
     }
     m.mismatch = x;
@@ -314,7 +309,7 @@ TSModel general_from_json(const json& j) {
 
   if (j.contains("beta_required")) {
     const double b = get_number(j["beta_required"], "beta_required");
-    if (b < 0.0) fail("beta_required", "must be >= 0, got " + num(b));
+    if (b < 0.0) fail("beta_required", "must be >= 0, got " + fmt(b, kRoundTripDigits));
     m.beta_required_upper = b;
   }
 
@@ -483,14 +478,7 @@ TSModel parse_model(const std::string& text, const std::string& source) {
 }
 
 TSModel load_model_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw ModelFileError(path + ": is a directory, not a model file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ModelFileError(path + ": cannot open (" + std::strerror(errno) + ")");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw ModelFileError(path + ": read error");
-  return parse_model(ss.str(), path);
+  return parse_model(detail::read_text_file<ModelFileError>(path, "model file"), path);
 }
 
 json canonical_model_json(const TSModel& m) {

@@ -2,6 +2,8 @@
 // the exact transformation x = D x~ and the map of a design back to the original coordinates.
 #include "tsobs/model/scaling.hpp"
 
+#include "tsobs/model/condition.hpp"
+
 #include "tsobs/model/model_file.hpp"  // model_fingerprint
 
 #include <Eigen/Eigenvalues>
@@ -186,10 +188,13 @@ StateScaling balance_states(const TSModel& model, const ScalingSettings& setting
 }
 
 std::string scaling_refusal(const std::string& condition, const StateScaling& scaling) {
-  if (condition != "nominal" && condition != "lipschitz" && condition != "structured" && condition != "dmvt")
-    throw std::invalid_argument("condition: unknown condition '" + condition +
-                                "' (expected nominal, lipschitz, structured or dmvt)");
-  if (scaling.identity() || condition != "lipschitz") return "";
+  Condition c;
+  try {
+    c = parse_condition(condition);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("condition: ") + e.what());
+  }
+  if (scaling.identity() || condition_info(c).scaling_exact) return "";
   return "the lipschitz condition (Eq 34) bounds ||Delta|| <= beta ||e|| in the Euclidean norm of the original "
          "coordinates, which x = D x~ does not preserve: the scaled block maps back to [He(P(A - GC)) + 2 alpha P + "
          "D^-2, P; P, -gamma D^-2], not to the condition verify proves, and a scaled beta~ is worth only "

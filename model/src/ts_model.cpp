@@ -1,6 +1,7 @@
 // T-S model data, memberships (paper Eqs 17–27 with the corrected L2) and the plant of a model
 // whose premises are linear in the state (DESIGN.md §1, §2).
 #include "tsobs/model/ts_model.hpp"
+#include "tsobs/model/format.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -15,12 +16,6 @@ namespace tsobs {
 namespace {
 
 std::string dims(const Mat& M) { return std::to_string(M.rows()) + "x" + std::to_string(M.cols()); }
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 void require_shape(const Mat& M, Eigen::Index rows, Eigen::Index cols, const std::string& field) {
   if (M.rows() != rows || M.cols() != cols)
@@ -46,8 +41,8 @@ void require_box(const Box& b, Eigen::Index size, const std::string& field) {
     if (!std::isfinite(b.lo(j)) || !std::isfinite(b.hi(j)))
       throw std::invalid_argument(field + "[" + std::to_string(j) + "]: non-finite bound");
     if (b.lo(j) > b.hi(j))
-      throw std::invalid_argument(field + "[" + std::to_string(j) + "]: lower bound " + num(b.lo(j)) +
-                                  " > upper bound " + num(b.hi(j)));
+      throw std::invalid_argument(field + "[" + std::to_string(j) + "]: lower bound " + fmt(b.lo(j), kRoundTripDigits) +
+                                  " > upper bound " + fmt(b.hi(j), kRoundTripDigits));
   }
 }
 
@@ -260,7 +255,7 @@ void TSModel::validate() const {
       if (!std::isfinite(pr.min) || !std::isfinite(pr.max))
         throw std::invalid_argument(f + ": non-finite bound");
       if (!(pr.min < pr.max))
-        throw std::invalid_argument(f + ": min (" + num(pr.min) + ") >= max (" + num(pr.max) + ")");
+        throw std::invalid_argument(f + ": min (" + fmt(pr.min, kRoundTripDigits) + ") >= max (" + fmt(pr.max, kRoundTripDigits) + ")");
       if (pr.coeffs.size() != 0) {
         if (pr.coeffs.size() != nn)
           throw std::invalid_argument(f + ".coeffs: " + std::to_string(pr.coeffs.size()) + " entries, expected " + std::to_string(nn));
@@ -281,9 +276,9 @@ void TSModel::validate() const {
   for (std::size_t v = 0; v < jacobian_vertices.size(); ++v)
     require_shape(jacobian_vertices[v], nn, nn, "jacobian_vertices[" + std::to_string(v) + "]");
   if (beta_required_upper && !(std::isfinite(*beta_required_upper) && *beta_required_upper >= 0.0))
-    throw std::invalid_argument("beta_required_upper: must be finite and >= 0, got " + num(*beta_required_upper));
+    throw std::invalid_argument("beta_required_upper: must be finite and >= 0, got " + fmt(*beta_required_upper, kRoundTripDigits));
   if (beta_required_structured && !(std::isfinite(*beta_required_structured) && *beta_required_structured >= 0.0))
-    throw std::invalid_argument("beta_required_structured: must be finite and >= 0, got " + num(*beta_required_structured));
+    throw std::invalid_argument("beta_required_structured: must be finite and >= 0, got " + fmt(*beta_required_structured, kRoundTripDigits));
   if (plant) {
     if (plant->states() != nn)
       throw std::invalid_argument("plant: has " + std::to_string(plant->states()) + " states, the model " + std::to_string(nn));

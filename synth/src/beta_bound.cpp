@@ -48,6 +48,7 @@
 // model): then lower → upper.
 
 #include "tsobs/synth/beta_bound.hpp"
+#include "tsobs/model/format.hpp"
 
 #include <nlopt.hpp>
 
@@ -272,13 +273,6 @@ void search(RatioSearch& s, const BetaBoundSettings& st, double time_s) {
   }
 }
 
-std::string num(double v) {
-  std::ostringstream o;
-  o.precision(6);
-  o << v;
-  return o.str();
-}
-
 }  // namespace
 
 const char* to_string(BetaBoundStatus s) {
@@ -295,11 +289,11 @@ void BetaBoundSettings::validate() const {
   if (max_evaluations <= 0)
     throw std::invalid_argument("beta bound setting 'max_evaluations' must be positive, got " + std::to_string(max_evaluations));
   if (!(time_limit_s > 0.0) || !std::isfinite(time_limit_s))
-    throw std::invalid_argument("beta bound setting 'time_limit_s' must be positive and finite, got " + num(time_limit_s));
+    throw std::invalid_argument("beta bound setting 'time_limit_s' must be positive and finite, got " + fmt(time_limit_s));
   if (!(polish_fraction >= 0.0 && polish_fraction < 1.0))
-    throw std::invalid_argument("beta bound setting 'polish_fraction' must be in [0, 1), got " + num(polish_fraction));
+    throw std::invalid_argument("beta bound setting 'polish_fraction' must be in [0, 1), got " + fmt(polish_fraction));
   if (!(min_step > 0.0 && min_step < 1.0))
-    throw std::invalid_argument("beta bound setting 'min_step' must be in (0, 1), got " + num(min_step));
+    throw std::invalid_argument("beta bound setting 'min_step' must be in (0, 1), got " + fmt(min_step));
   parse_search(algorithm);
 }
 
@@ -433,13 +427,13 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
   };
   auto above = [](double lo, double up, double rel) { return lo > up * (1.0 + rel); };
   std::ostringstream msg;
-  msg << "beta_req in [" << num(out.lower) << ", " << num(out.upper) << "]";
-  if (out.upper > 0.0 && std::isfinite(out.upper)) msg << " (lower/upper = " << num(out.lower / out.upper) << ")";
+  msg << "beta_req in [" << fmt(out.lower) << ", " << fmt(out.upper) << "]";
+  if (out.upper > 0.0 && std::isfinite(out.upper)) msg << " (lower/upper = " << fmt(out.lower / out.upper) << ")";
   msg << ", upper from " << out.upper_source;
   if (out.structured_lower) {
-    msg << "; structured beta_s in [" << num(*out.structured_lower) << ", "
-        << (out.structured_upper ? num(*out.structured_upper) : std::string("none")) << "], residual ||D - H phi||/||D|| <= "
-        << num(out.structured_residual);
+    msg << "; structured beta_s in [" << fmt(*out.structured_lower) << ", "
+        << (out.structured_upper ? fmt(*out.structured_upper) : std::string("none")) << "], residual ||D - H phi||/||D|| <= "
+        << fmt(out.structured_residual);
   }
   msg << "; " << out.evaluations << " evaluations (" << settings.algorithm << " + LN_BOBYQA polish)";
   if (above(out.lower, out.upper, slack(out.x, out.x_hat)) ||

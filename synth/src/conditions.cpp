@@ -23,6 +23,7 @@
 // from and where the Cholesky-slack NLP loses its constraint qualification.
 
 #include "tsobs/synth/conditions.hpp"
+#include "tsobs/model/format.hpp"
 
 #include <Eigen/Eigenvalues>
 
@@ -34,16 +35,6 @@
 
 namespace tsobs::synth {
 
-const char* to_string(Condition c) {
-  switch (c) {
-    case Condition::Nominal: return "nominal";
-    case Condition::Lipschitz: return "lipschitz";
-    case Condition::Structured: return "structured";
-    case Condition::Dmvt: return "dmvt";
-  }
-  return "unknown";
-}
-
 const char* to_string(Objective o) {
   switch (o) {
     case Objective::Feasible: return "feasible";
@@ -51,13 +42,6 @@ const char* to_string(Objective o) {
     case Objective::MaxAlpha: return "max-alpha";
   }
   return "unknown";
-}
-
-Condition parse_condition(const std::string& s) {
-  for (Condition c : {Condition::Nominal, Condition::Lipschitz, Condition::Structured, Condition::Dmvt})
-    if (s == to_string(c)) return c;
-  throw std::invalid_argument("unknown condition '" + s +
-                              "' (expected nominal, lipschitz, structured or dmvt)");
 }
 
 Objective parse_objective(const std::string& s) {
@@ -68,14 +52,7 @@ Objective parse_objective(const std::string& s) {
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
-}
-
-bool has_beta(Condition c) { return c == Condition::Lipschitz || c == Condition::Structured; }
+bool has_beta(Condition c) { return condition_info(c).has_beta; }
 
 double lambda_max(const Mat& M) {
   if (M.rows() == 0) return -kInf;
@@ -156,23 +133,23 @@ void check_matrix(const Mat& M, int rows, int cols, const std::string& field) {
 
 void DesignSettings::validate() const {
   auto fail = [](const std::string& m) { throw std::invalid_argument(m); };
-  if (!std::isfinite(alpha) || alpha < 0.0) fail("alpha must be a finite number >= 0, got " + num(alpha));
+  if (!std::isfinite(alpha) || alpha < 0.0) fail("alpha must be a finite number >= 0, got " + fmt(alpha, kRoundTripDigits));
   if (!std::isfinite(epsilon) || epsilon <= 0.0)
-    fail("epsilon must be a finite number > 0 (the explicit margin of every block), got " + num(epsilon));
+    fail("epsilon must be a finite number > 0 (the explicit margin of every block), got " + fmt(epsilon, kRoundTripDigits));
   if (!std::isfinite(alpha_max) || alpha_max <= 0.0)
-    fail("alpha_max must be a finite number > 0, got " + num(alpha_max));
+    fail("alpha_max must be a finite number > 0, got " + fmt(alpha_max, kRoundTripDigits));
   if (bound_p) {
-    if (!std::isfinite(*bound_p)) fail("bound_p must be finite (or none), got " + num(*bound_p));
+    if (!std::isfinite(*bound_p)) fail("bound_p must be finite (or none), got " + fmt(*bound_p, kRoundTripDigits));
     // With the shared margin the box is (1+ε) I ⪯ P ⪯ (κ_P − ε) I: it needs κ_P > 1 + 2ε.
     if (*bound_p <= 1.0 + 2.0 * epsilon)
-      fail("bound_p must exceed 1 + 2*epsilon (P >= I is the normalisation), got " + num(*bound_p));
+      fail("bound_p must exceed 1 + 2*epsilon (P >= I is the normalisation), got " + fmt(*bound_p, kRoundTripDigits));
   }
   if (bound_w && (!std::isfinite(*bound_w) || *bound_w <= 0.0))
-    fail("bound_w must be a finite number > 0 (or none), got " + num(*bound_w));
+    fail("bound_w must be a finite number > 0 (or none), got " + fmt(*bound_w, kRoundTripDigits));
   if (beta) {
     if (!has_beta(condition))
       fail(std::string("beta: condition ") + to_string(condition) + " has no mismatch bound β");
-    if (!std::isfinite(*beta) || *beta < 0.0) fail("beta must be a finite number >= 0, got " + num(*beta));
+    if (!std::isfinite(*beta) || *beta < 0.0) fail("beta must be a finite number >= 0, got " + fmt(*beta, kRoundTripDigits));
     if (condition == Condition::Lipschitz && *beta == 0.0 && objective != Objective::MaxBeta)
       fail("beta must be > 0 for lipschitz (γ = 1/β² enters the LMI)");
   }
@@ -220,9 +197,10 @@ Formulation build_formulation(const TSModel& model, const DesignSettings& settin
   f.objective = settings.objective;
   f.n = n;
   f.p = p;
-  f.common_gain = settings.condition == Condition::Dmvt;
+  const ConditionInfo& info = condition_info(settings.condition);
+  f.common_gain = info.common_gain;
 
-  if (settings.condition == Condition::Dmvt) {
+  if (info.on_jacobian_vertices) {
     if (model.jacobian_vertices.empty())
       throw std::invalid_argument("condition dmvt needs model.jacobian_vertices (none given)");
     for (std::size_t v = 0; v < model.jacobian_vertices.size(); ++v)
@@ -335,7 +313,7 @@ Formulation build_formulation(const TSModel& model, const DesignSettings& settin
       bb.linear(-1).bottomRightCorner(q, q) -= Mat::Identity(q, q);
     }
     if (f.t_var >= 0) bb.linear(f.t_var) -= Mat::Identity(size, size);
-    const std::string name = (settings.condition == Condition::Dmvt ? "vertex " : "rule ") + std::to_string(i + 1);
+    const std::string name = (info.on_jacobian_vertices ? "vertex " : "rule ") + std::to_string(i + 1);
     pb.blocks.push_back(bb.finish(name));
   }
 

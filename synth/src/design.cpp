@@ -1,6 +1,7 @@
 // The design driver (design.hpp).
 
 #include "tsobs/synth/design.hpp"
+#include "tsobs/model/format.hpp"
 
 #include "tsobs/model/model_file.hpp"  // model_fingerprint
 #include "tsobs/synth/reduced.hpp"
@@ -20,13 +21,6 @@ namespace tsobs::synth {
 namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(8);
-  os << v;
-  return os.str();
-}
 
 // Relative back-offs of γ (×(1 + δ)) or β² (×(1 − δ)) from the reduced optimum, tried in order
 // (design.hpp): the first keeps β* within 5e-5 of the optimum; larger ones are the fallback
@@ -100,7 +94,7 @@ DesignRun solve_reduced(const TSModel& model, const DesignSettings& settings, Ba
       try {
         W = recover_reduced_gains(model, settings, P, backed, red.alpha_fixed);
       } catch (const std::exception& e) {  // no gain at this back-off (rounding at the margin)
-        why += (why.empty() ? "" : "; ") + ("recovery at back-off " + num(delta) + ": " + e.what());
+        why += (why.empty() ? "" : "; ") + ("recovery at back-off " + fmt(delta, 8) + ": " + e.what());
         continue;
       }
       const Vec xf = full_point(full, P, W, backed);
@@ -119,8 +113,8 @@ DesignRun solve_reduced(const TSModel& model, const DesignSettings& settings, Ba
       }
       if (!finite || !(d.margin >= 0.5 * full.problem.epsilon) || !(d.margin >= rounding)) {
         why += (why.empty() ? "" : "; ") +
-               ("recovery at back-off " + num(delta) + ": rule-block margin " + num(d.margin) +
-                " below epsilon/2 or the rounding bound " + num(rounding));
+               ("recovery at back-off " + fmt(delta, 8) + ": rule-block margin " + fmt(d.margin, 8) +
+                " below epsilon/2 or the rounding bound " + fmt(rounding, 8));
         continue;
       }
       run.design = std::move(d);
@@ -130,9 +124,9 @@ DesignRun solve_reduced(const TSModel& model, const DesignSettings& settings, Ba
       run.objective = full.problem.c.dot(xf);
       run.result.objective = run.objective;
       run.result.worst_lambda_max = full.problem.worst_violation(xf) - full.problem.epsilon;
-      run.result.message += "; reduced formulation: optimum " + num(run.reduced_objective) +
-                            (max_beta ? ", gains recovered at the back-off delta = " + num(delta) : std::string()) +
-                            ", achieved objective " + num(run.objective) + (why.empty() ? "" : " (before: " + why + ")");
+      run.result.message += "; reduced formulation: optimum " + fmt(run.reduced_objective, 8) +
+                            (max_beta ? ", gains recovered at the back-off delta = " + fmt(delta, 8) : std::string()) +
+                            ", achieved objective " + fmt(run.objective, 8) + (why.empty() ? "" : " (before: " + why + ")");
       break;
     }
   } else {

@@ -9,6 +9,7 @@
 // fixed α, the normalisation and the margin variable t.
 
 #include "tsobs/synth/reduced.hpp"
+#include "tsobs/model/format.hpp"
 
 #include "tsobs/synth/backend.hpp"
 
@@ -26,21 +27,14 @@
 namespace tsobs::synth {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(6);
-  os << v;
-  return os.str();
-}
-
 void check_applicable(const DesignSettings& s) {
   if (s.bound_w)
-    throw std::invalid_argument("reduced formulation: bound_w is set (" + num(*s.bound_w) +
+    throw std::invalid_argument("reduced formulation: bound_w is set (" + fmt(*s.bound_w) +
                                 "); the gain bound ||W_i|| <= kW keeps W_i in the problem, so W cannot be "
                                 "eliminated (use bound_w = none)");
-  if (s.condition == Condition::Dmvt)
-    throw std::invalid_argument("reduced formulation: condition dmvt has one common gain for all Jacobian "
-                                "vertices; W cannot be eliminated rule by rule");
+  if (condition_info(s.condition).common_gain)
+    throw std::invalid_argument(std::string("reduced formulation: condition ") + to_string(s.condition) +
+                                " has one common gain for all its blocks; W cannot be eliminated rule by rule");
   if (s.objective == Objective::MaxAlpha)
     throw std::invalid_argument("reduced formulation: objective max-alpha has the bilinear term alpha*P; "
                                 "eliminate W with a fixed alpha (objective feasible or max-beta)");
@@ -323,7 +317,7 @@ std::vector<Mat> recover_reduced_gains(const TSModel& model, const DesignSetting
     if (NV.cols() > 0 && llt.info() != Eigen::Success) {
       Eigen::SelfAdjointEigenSolver<Mat> es(Q11, Eigen::EigenvaluesOnly);
       throw std::invalid_argument(rule + ": P and gamma_or_beta2 violate the reduced block: lambda_max(N_V' Q N_V) = " +
-                                  num(es.eigenvalues().maxCoeff() - eps) + " > -epsilon, so no gain exists");
+                                  fmt(es.eigenvalues().maxCoeff() - eps) + " > -epsilon, so no gain exists");
     }
     double sigma = 0.0;
     if (rank > 0) {
@@ -356,7 +350,7 @@ std::vector<Mat> recover_reduced_gains(const TSModel& model, const DesignSetting
       continue;
     }
     if (!ok)
-      throw std::runtime_error(rule + ": no sigma up to " + num(sigma) +
+      throw std::runtime_error(rule + ": no sigma up to " + fmt(sigma) +
                                " makes the full block negative definite (rounding at the reduced margin)");
     gains.push_back(finsler);
   }

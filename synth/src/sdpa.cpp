@@ -1,6 +1,7 @@
 // SDPA sparse export and the reference-solver runner (sdpa.hpp).
 
 #include "tsobs/synth/sdpa.hpp"
+#include "tsobs/model/format.hpp"
 
 #include "tsobs/model/gains_file.hpp"  // write_text_file_atomic
 
@@ -23,12 +24,6 @@
 namespace tsobs::synth {
 
 namespace {
-
-std::string fmt(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 // Single-quoted for /bin/sh.
 std::string sh_quote(const std::string& s) {
@@ -183,12 +178,12 @@ std::string sdpa_text(const Problem& problem, const std::string& comment) {
   for (int k = 0; k < nb; ++k) os << problem.blocks[k].size << (k + 1 < nb || nbound > 0 ? " " : "");
   if (nbound > 0) os << -nbound;
   os << "\n";
-  for (int j = 0; j < m; ++j) os << fmt(problem.c(j)) << (j + 1 < m ? " " : "");
+  for (int j = 0; j < m; ++j) os << fmt(problem.c(j), kRoundTripDigits) << (j + 1 < m ? " " : "");
   os << "\n";
   for (const auto& [key, value] : entries) {
     if (value == 0.0) continue;
     const auto& [mat, blk, i, j] = key;
-    os << mat << " " << blk << " " << i << " " << j << " " << fmt(value) << "\n";
+    os << mat << " " << blk << " " << i << " " << j << " " << fmt(value, kRoundTripDigits) << "\n";
   }
   return os.str();
 }
@@ -219,7 +214,7 @@ ReferenceResult run_reference_solver(const std::string& solver, const std::strin
   const fs::path dir = tmpl;
   const std::string binary = solver == "dsdp" ? "dsdp5" : solver;
   // -k 5: SIGKILL 5 s after the SIGTERM, for a solver that ignores it.
-  const std::string timeout = "timeout -k 5 " + fmt(time_limit_s) + " ";
+  const std::string timeout = "timeout -k 5 " + fmt(time_limit_s, kRoundTripDigits) + " ";
   std::string run;
   if (solver == "sdpa") {
     std::ofstream(dir / "param.sdpa") << kSdpaParams;
@@ -253,7 +248,7 @@ ReferenceResult run_reference_solver(const std::string& solver, const std::strin
     res.message = binary + " not found on PATH";
   } else if (res.exit_code == 124 || res.exit_code == 137) {
     res.status = "time_limit";
-    res.message = solver + " killed after the time limit of " + fmt(time_limit_s) + " s";
+    res.message = solver + " killed after the time limit of " + fmt(time_limit_s, kRoundTripDigits) + " s";
   } else if (res.exit_code < 0 || res.exit_code >= 128) {
     res.status = "failed";
     res.message = solver + " crashed or was killed (exit code " + std::to_string(res.exit_code) + ")";
@@ -318,7 +313,7 @@ ReferenceResult run_reference_solver(const std::string& solver, const std::strin
     else if (our_unbounded) res.status = "unbounded";
     else if (converged && !small_infeas) {
       res.status = "not_optimal";
-      res.raw_status += "; P Infeasible " + fmt(p_inf) + ", D Infeasible " + fmt(d_inf);
+      res.raw_status += "; P Infeasible " + fmt(p_inf, kRoundTripDigits) + ", D Infeasible " + fmt(d_inf, kRoundTripDigits);
     } else if (converged) res.status = "optimal";
     else if (res.raw_status.empty()) res.status = "failed";
     else res.status = "not_optimal";

@@ -17,6 +17,8 @@
 // This file must never include anything from synth/ (DESIGN.md §9).
 
 #include "tsobs/verify/certify.hpp"
+#include "tsobs/model/condition.hpp"
+#include "tsobs/model/format.hpp"
 
 #include "tsobs/model/detectability.hpp"
 #include "tsobs/model/model_file.hpp"
@@ -49,12 +51,6 @@ constexpr double kBoundSafety = 1.0 + 1e-6;
 double gamma_k(int k) {
   const double ku = static_cast<double>(k) * kU;
   return ku / (1.0 - ku);
-}
-
-std::string fmt(double v, const char* f = "%.3g") {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
 }
 
 /// A computed matrix together with an entrywise bound of its distance to the exact one.
@@ -133,7 +129,7 @@ void CertifySettings::validate() const {
   if (random_combinations < 0)
     throw std::invalid_argument("random_combinations must be >= 0, got " + std::to_string(random_combinations));
   if (!std::isfinite(margin_factor) || margin_factor < 1.0)
-    throw std::invalid_argument("margin_factor must be finite and >= 1, got " + fmt(margin_factor));
+    throw std::invalid_argument("margin_factor must be finite and >= 1, got " + fmt(margin_factor, 3));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -195,7 +191,7 @@ double prove_positive_definite(const Mat& S, double extra_error_bound) {
                                 std::to_string(S.rows()) + "x" + std::to_string(S.cols()));
   if (!std::isfinite(extra_error_bound) || extra_error_bound < 0.0)
     throw std::invalid_argument("prove_positive_definite: extra_error_bound must be finite and >= 0, got " +
-                                fmt(extra_error_bound));
+                                fmt(extra_error_bound, 3));
   if (!S.allFinite()) return -1.0;
   // Exact symmetry is required: the theorem is about a symmetric S (and Cholesky reads one triangle).
   if (S != S.transpose()) return -1.0;
@@ -240,7 +236,7 @@ CertificateCheck check_infeasibility_certificate(const std::vector<Mat>& A, cons
     return out;
   }
   if (!std::isfinite(cert.alpha) || cert.alpha < 0.0) {
-    out.message = "certificate alpha must be finite and >= 0, got " + fmt(cert.alpha);
+    out.message = "certificate alpha must be finite and >= 0, got " + fmt(cert.alpha, 3);
     return out;
   }
   double scale = 0.0, trace = 0.0, zsum = 0.0;
@@ -269,30 +265,30 @@ CertificateCheck check_infeasibility_certificate(const std::vector<Mat>& A, cons
     const double ez = Eigen::SelfAdjointEigenSolver<Mat>(Zs, Eigen::EigenvaluesOnly).eigenvalues()(0);
     out.min_eig_Z = std::min(out.min_eig_Z, ez);
     if (ez < -nu * zn) {
-      out.message = "Z[" + std::to_string(i) + "] has eigenvalue " + fmt(ez) + " < 0 (tolerance " + fmt(nu * zn) + ")";
+      out.message = "Z[" + std::to_string(i) + "] has eigenvalue " + fmt(ez, 3) + " < 0 (tolerance " + fmt(nu * zn, 3) + ")";
       return out;
     }
     out.max_CZ = std::max(out.max_CZ, (C * Zs).cwiseAbs().maxCoeff());
     S += A[i] * Zs + Zs * A[i].transpose() + 2.0 * cert.alpha * Zs;
   }
   if (!(trace > nu * zsum) || zsum == 0.0) {
-    out.message = "certificate is zero (sum of tr Z_i = " + fmt(trace) + ")";
+    out.message = "certificate is zero (sum of tr Z_i = " + fmt(trace, 3) + ")";
     return out;
   }
   if (out.max_CZ > out.tolerance) {
-    out.message = "C Z_i != 0: max |C Z_i| = " + fmt(out.max_CZ) + " > tolerance " + fmt(out.tolerance);
+    out.message = "C Z_i != 0: max |C Z_i| = " + fmt(out.max_CZ, 3) + " > tolerance " + fmt(out.tolerance, 3);
     return out;
   }
   const Mat Ss = 0.5 * (S + S.transpose());
   out.min_eig_sum = Eigen::SelfAdjointEigenSolver<Mat>(Ss, Eigen::EigenvaluesOnly).eigenvalues()(0);
   if (out.min_eig_sum < -out.tolerance) {
-    out.message = "sum_i (A_i Z_i + Z_i A_i' + 2 alpha Z_i) has eigenvalue " + fmt(out.min_eig_sum) +
-                  " < 0 (tolerance " + fmt(out.tolerance) + ")";
+    out.message = "sum_i (A_i Z_i + Z_i A_i' + 2 alpha Z_i) has eigenvalue " + fmt(out.min_eig_sum, 3) +
+                  " < 0 (tolerance " + fmt(out.tolerance, 3) + ")";
     return out;
   }
   out.valid = true;
-  out.message = "certificate valid: Z_i >= 0 (min eig " + fmt(out.min_eig_Z) + "), max |C Z_i| = " + fmt(out.max_CZ) +
-                ", min eig of the sum = " + fmt(out.min_eig_sum) + ", tolerance " + fmt(out.tolerance) +
+  out.message = "certificate valid: Z_i >= 0 (min eig " + fmt(out.min_eig_Z, 3) + "), max |C Z_i| = " + fmt(out.max_CZ, 3) +
+                ", min eig of the sum = " + fmt(out.min_eig_sum, 3) + ", tolerance " + fmt(out.tolerance, 3) +
                 " (64 n u sum_i (2|A_i| + 2 alpha + |C|)|Z_i|, Frobenius norms)";
   return out;
 }
@@ -302,14 +298,13 @@ CertificateCheck check_infeasibility_certificate(const std::vector<Mat>& A, cons
 // ---------------------------------------------------------------------------------------------
 namespace {
 
-enum class Cond { Nominal, Lipschitz, Structured, Dmvt };
-
-Cond parse_cond(const std::string& s) {
-  if (s == "nominal") return Cond::Nominal;
-  if (s == "lipschitz") return Cond::Lipschitz;
-  if (s == "structured") return Cond::Structured;
-  if (s == "dmvt") return Cond::Dmvt;
-  throw GainsFileError("condition: unknown condition '" + s + "' (expected nominal, lipschitz, structured or dmvt)");
+/// The gains file's condition (a bad input, not a verdict, when it names none).
+const ConditionInfo& parse_cond(const std::string& s) {
+  try {
+    return condition_info(parse_condition(s));
+  } catch (const std::invalid_argument& e) {
+    throw GainsFileError(std::string("condition: ") + e.what());
+  }
 }
 
 struct BuiltBlock {
@@ -338,23 +333,26 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
                            " ('" + gains.model_name + "'), this model is " + fp + " ('" + model.name + "')");
   }
   gains.validate(model.n(), model.p(), model.rules());
-  const Cond cond = parse_cond(gains.condition);
+  const ConditionInfo& info = parse_cond(gains.condition);
+  const Condition cond = info.id;
   const int n = model.n();
 
   // The system matrices of the condition's blocks and the gain used with each.
   std::vector<Mat> sys;
   std::string what;
-  if (cond == Cond::Dmvt) {
+  if (info.on_jacobian_vertices) {
     if (model.jacobian_vertices.empty())
-      throw GainsFileError("condition: dmvt needs the model's Jacobian vertices, the model has none");
-    if (!gains.common_gain || gains.G.size() != 1)
-      throw GainsFileError("G: dmvt uses one common gain, the gains file has " + std::to_string(gains.G.size()) +
-                           (gains.common_gain ? "" : " per-rule") + " gains");
-    sys = model.jacobian_vertices;
-    what = "vertex";
+      throw GainsFileError(std::string("condition: ") + info.name + " needs the model's Jacobian vertices, the model has none");
   } else {
     sys = model.A;
     what = "rule";
+  }
+  if (info.common_gain && (!gains.common_gain || gains.G.size() != 1))
+    throw GainsFileError(std::string("G: ") + info.name + " uses one common gain, the gains file has " +
+                         std::to_string(gains.G.size()) + (gains.common_gain ? "" : " per-rule") + " gains");
+  if (info.on_jacobian_vertices) {
+    sys = model.jacobian_vertices;
+    what = "vertex";
   }
   auto gain_of = [&](std::size_t i) -> const Mat& { return gains.common_gain ? gains.G.at(0) : gains.G.at(i); };
   for (std::size_t i = 0; i < sys.size(); ++i) {
@@ -366,11 +364,11 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
                            ", expected " + std::to_string(n) + "x" + std::to_string(model.p()));
   }
   if (!std::isfinite(gains.alpha) || gains.alpha < 0.0)
-    throw GainsFileError("alpha: must be finite and >= 0, got " + fmt(gains.alpha));
-  if ((cond == Cond::Lipschitz || cond == Cond::Structured) && !(std::isfinite(gains.beta) && gains.beta > 0.0))
-    throw GainsFileError("beta: the " + gains.condition + " condition needs a finite beta > 0, got " + fmt(gains.beta));
-  if (cond == Cond::Structured && !model.mismatch)
-    throw GainsFileError("condition: structured needs the model's mismatch H, E; the model has none");
+    throw GainsFileError("alpha: must be finite and >= 0, got " + fmt(gains.alpha, 3));
+  if (info.has_beta && !(std::isfinite(gains.beta) && gains.beta > 0.0))
+    throw GainsFileError("beta: the " + gains.condition + " condition needs a finite beta > 0, got " + fmt(gains.beta, 3));
+  if (info.needs_mismatch && !model.mismatch)
+    throw GainsFileError(std::string("condition: ") + info.name + " needs the model's mismatch H, E; the model has none");
 
   Certificate out;
   const Mat Psym = 0.5 * (gains.P + gains.P.transpose());  // fl((P + Pᵀ)/2), exactly symmetric
@@ -393,18 +391,18 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
     Tracked m11 = add(add(S, transpose(S)), twoAlphaP);    // He(·) + 2αP̃
     const std::string name = what + " " + std::to_string(i + 1);
     switch (cond) {
-      case Cond::Nominal:
-      case Cond::Dmvt:
+      case Condition::Nominal:
+      case Condition::Dmvt:
         built.push_back({name, m11});
         break;
-      case Cond::Lipschitz: {
+      case Condition::Lipschitz: {
         // [He + 2αP + I, P; P, −γI], γ = 1/β² (paper Eq 34).
         m11 = add(m11, exact(Mat::Identity(n, n)));
         const Tracked m22 = scale(gam, exact(-Mat::Identity(n, n)));
         built.push_back({name, block2x2(m11, P, P, m22)});
         break;
       }
-      case Cond::Structured: {
+      case Condition::Structured: {
         // [He + 2αP + β²EᵀE, P H; HᵀP, −I].
         const Tracked E = exact(model.mismatch->E);
         m11 = add(m11, scale(beta2, mul(transpose(E), E)));
@@ -484,8 +482,8 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
       out.max_real_eig_combinations = std::max(out.max_real_eig_combinations, max_real_eig(Mk));
     }
   }
-  const std::string eig_note = "; max Re eig(A_i - G_i C) = " + fmt(out.max_real_eig_rules) +
-                               " over the " + (cond == Cond::Dmvt ? std::string("vertices") : std::string("rules")) + ", " + fmt(out.max_real_eig_combinations) + " over " +
+  const std::string eig_note = "; max Re eig(A_i - G_i C) = " + fmt(out.max_real_eig_rules, 3) +
+                               " over the " + (info.on_jacobian_vertices ? std::string("vertices") : std::string("rules")) + ", " + fmt(out.max_real_eig_combinations, 3) + " over " +
                                std::to_string(settings.random_combinations) + " random convex combinations";
 
   // --- verdict (DESIGN.md §6.3)
@@ -493,9 +491,9 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
   if (all_proved && beyond_rounding) {
     out.verdict = Verdict::Verified;
     out.message = "verified: all " + std::to_string(out.blocks.size()) + " blocks of the " + gains.condition +
-                  " condition (alpha = " + fmt(gains.alpha, "%.10g") +
+                  " condition (alpha = " + fmt(gains.alpha, 10) +
                   ") proved negative definite by a rounding-aware Cholesky test (Rump 2006); margin " +
-                  fmt(out.margin) + " >= " + fmt(settings.margin_factor) + " x proof bound " + fmt(out.proof_bound) +
+                  fmt(out.margin, 3) + " >= " + fmt(settings.margin_factor, 3) + " x proof bound " + fmt(out.proof_bound, 3) +
                   eig_note;
     // The LMIs imply Re eig(A_i − G_i C) < −α; a computed violation beyond eigenvalue rounding
     // would mean an inconsistency worth flagging (non-normal matrices can have larger errors).
@@ -513,17 +511,17 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
       if (std::isnan(failed->lambda_max))
         why = "block '" + failed->name + "' has non-finite entries";
       else if (failed->lambda_max >= 0.0)
-        why = "block '" + failed->name + "' is not negative definite: lambda_max = " + fmt(failed->lambda_max) +
+        why = "block '" + failed->name + "' is not negative definite: lambda_max = " + fmt(failed->lambda_max, 3) +
               " >= 0";
       else
-        why = "block '" + failed->name + "' has lambda_max = " + fmt(failed->lambda_max) +
-              " but the margin is within the rounding bound " + fmt(failed->proof_bound) + " (short by " +
-              fmt(failed->proof_bound + failed->lambda_max) + ")";
+        why = "block '" + failed->name + "' has lambda_max = " + fmt(failed->lambda_max, 3) +
+              " but the margin is within the rounding bound " + fmt(failed->proof_bound, 3) + " (short by " +
+              fmt(failed->proof_bound + failed->lambda_max, 3) + ")";
     } else {
-      why = "every block proved negative definite, but the margin " + fmt(out.margin) + " (block '" +
-            (worst ? worst->name : std::string("?")) + "') is below " + fmt(settings.margin_factor) +
-            " x the proof bound " + fmt(out.proof_bound) + " (short by " +
-            fmt(settings.margin_factor * out.proof_bound - out.margin) + ")";
+      why = "every block proved negative definite, but the margin " + fmt(out.margin, 3) + " (block '" +
+            (worst ? worst->name : std::string("?")) + "') is below " + fmt(settings.margin_factor, 3) +
+            " x the proof bound " + fmt(out.proof_bound, 3) + " (short by " +
+            fmt(settings.margin_factor * out.proof_bound - out.margin, 3) + ")";
     }
     // Infeasible only with a re-checked dual certificate.
     DetectabilitySettings ds;
@@ -531,7 +529,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
     std::string cert_note;
     DetectabilityReport rep;
     try {
-      rep = cond == Cond::Dmvt ? analyze_detectability(sys, model.C, model.states, model.outputs, ds)
+      rep = info.on_jacobian_vertices ? analyze_detectability(sys, model.C, model.states, model.outputs, ds)
                                : analyze_detectability(model, ds);
     } catch (const std::exception& e) {
       cert_note = "; the detectability analysis failed (" + std::string(e.what()) + "), so no certificate was sought";
@@ -541,7 +539,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
       if (chk.valid) {
         out.verdict = Verdict::Infeasible;
         out.message = "infeasible: no common-P design exists for the " + gains.condition + " condition with alpha = " +
-                      fmt(gains.alpha, "%.10g") + " (" + rep.certificate->reason + "); " + chk.message + "; " + why + eig_note;
+                      fmt(gains.alpha, 10) + " (" + rep.certificate->reason + "); " + chk.message + "; " + why + eig_note;
       } else {
         cert_note = "; the detectability analysis proposed a certificate of infeasibility but it did not re-check (" +
                     chk.message + ")";
@@ -562,52 +560,51 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
   const std::string domain_note =
       model.domain ? "; valid while the trajectory (plant and estimate) stays in the design domain, where the bound holds"
                    : "";
-  switch (cond) {
-    case Cond::Nominal:
+  switch (info.coverage) {
+    case ObserverCoverage::MeasuredPremises:
       if (model.premises_measured()) {
         out.covers_observer = true;
         out.guarantee = "the premises are measured (z^ = z), so the LMI covers the observer: the error decays at least as "
-                        "fast as exp(-" + fmt(gains.alpha) + " t) in the P-norm";
+                        "fast as exp(-" + fmt(gains.alpha, 3) + " t) in the P-norm";
       } else {
         out.covers_observer = false;
         out.guarantee = "the LMI certifies the local error dynamics; the premises depend on unmeasured states, so the "
                         "observer is not proved - use lipschitz, structured or dmvt";
       }
       break;
-    case Cond::Lipschitz:
-    case Cond::Structured: {
+    case ObserverCoverage::BetaBound: {
       // The certified required β. lipschitz: the gains file's record and the model's own
       // closed-form bound of Eq 35, whichever is larger (both claim to be upper bounds of the
       // same quantity; the larger is the safe one). structured: the model's bound β_s of
       // ‖φ‖ <= β_s‖E e‖ when it has one (a different quantity from Eq 35's β), else the record.
       double req = gains.beta_required;
       std::string src = "gains file";
-      if (cond == Cond::Lipschitz && model.beta_required_upper &&
+      if (cond == Condition::Lipschitz && model.beta_required_upper &&
           (std::isnan(req) || *model.beta_required_upper > req)) {
         req = *model.beta_required_upper;
         src = "model, closed form";
       }
-      if (cond == Cond::Structured && model.beta_required_structured) {
+      if (cond == Condition::Structured && model.beta_required_structured) {
         req = *model.beta_required_structured;
         src = "model, structured bound";
       }
       if (std::isnan(req)) {
         out.covers_observer = false;
-        out.guarantee = "tolerable beta* = " + fmt(gains.beta) +
+        out.guarantee = "tolerable beta* = " + fmt(gains.beta, 3) +
                         ", but no certified bound of the required beta (Eq 35) is known, so Eq 34 is not shown";
       } else {
         out.covers_observer = gains.beta >= req;
         out.guarantee = std::string(out.covers_observer ? "the observer is proved" : "the observer is NOT proved") +
-                        ": tolerable beta* = " + fmt(gains.beta, "%.6g") + (out.covers_observer ? " >= " : " < ") +
-                        "certified required beta = " + fmt(req, "%.6g") + " (" + src + "), ratio beta*/beta_req = " +
-                        fmt(gains.beta / req, "%.4g") + (out.covers_observer ? domain_note : "");
+                        ": tolerable beta* = " + fmt(gains.beta, 6) + (out.covers_observer ? " >= " : " < ") +
+                        "certified required beta = " + fmt(req, 6) + " (" + src + "), ratio beta*/beta_req = " +
+                        fmt(gains.beta / req, 4) + (out.covers_observer ? domain_note : "");
       }
       break;
     }
-    case Cond::Dmvt:
+    case ObserverCoverage::JacobianBox:
       out.covers_observer = true;
       out.guarantee = "the Jacobian box covers f(x) - f(x^) = J(xi) e on the domain: the observer is proved (decay rate " +
-                      fmt(gains.alpha) + ") while the trajectory and the estimate stay in the domain the box was built on";
+                      fmt(gains.alpha, 3) + ") while the trajectory and the estimate stay in the domain the box was built on";
       break;
   }
   return out;

@@ -3,6 +3,7 @@
 // Monte Carlo over initial errors. Depends on model/ only (never synth/).
 
 #include "tsobs/verify/simulate.hpp"
+#include "tsobs/model/format.hpp"
 
 #include "tsobs/model/gains_file.hpp"
 
@@ -30,12 +31,6 @@ constexpr double kEps = std::numeric_limits<double>::epsilon();
 /// A state norm beyond this is a blow-up: no plant of interest lives at 1e12.
 constexpr double kBlowUp = 1e12;
 
-std::string fmt(double v, const char* f = "%.4g") {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
 bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
 
 }  // namespace
@@ -44,14 +39,14 @@ bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
 // Dormand–Prince 5(4)
 // ---------------------------------------------------------------------------------------------
 void OdeSettings::validate() const {
-  if (!finite_positive(rel_tol)) throw std::invalid_argument("rel_tol must be finite and > 0, got " + fmt(rel_tol));
+  if (!finite_positive(rel_tol)) throw std::invalid_argument("rel_tol must be finite and > 0, got " + fmt(rel_tol, 4));
   if (!(std::isfinite(abs_tol) && abs_tol >= 0.0))
-    throw std::invalid_argument("abs_tol must be finite and >= 0, got " + fmt(abs_tol));
+    throw std::invalid_argument("abs_tol must be finite and >= 0, got " + fmt(abs_tol, 4));
   if (rel_tol < 10.0 * kEps && abs_tol == 0.0)
-    throw std::invalid_argument("rel_tol must be >= 10 eps when abs_tol = 0, got " + fmt(rel_tol));
-  if (!finite_positive(max_step)) throw std::invalid_argument("max_step must be finite and > 0, got " + fmt(max_step));
+    throw std::invalid_argument("rel_tol must be >= 10 eps when abs_tol = 0, got " + fmt(rel_tol, 4));
+  if (!finite_positive(max_step)) throw std::invalid_argument("max_step must be finite and > 0, got " + fmt(max_step, 4));
   if (!(std::isfinite(initial_step) && initial_step >= 0.0))
-    throw std::invalid_argument("initial_step must be finite and >= 0, got " + fmt(initial_step));
+    throw std::invalid_argument("initial_step must be finite and >= 0, got " + fmt(initial_step, 4));
   if (max_steps <= 0) throw std::invalid_argument("max_steps must be positive, got " + std::to_string(max_steps));
 }
 
@@ -139,7 +134,7 @@ OdeResult integrate_dopri45(const std::function<Vec(double, const Vec&)>& f, dou
   bool last_rejected = false;
   while (idx < sample_times.size()) {
     if (out.steps + out.rejected_steps >= settings.max_steps) {
-      out.message = "stopped at t = " + fmt(t, "%.10g") + ": more than " + std::to_string(settings.max_steps) + " steps";
+      out.message = "stopped at t = " + fmt(t, 10) + ": more than " + std::to_string(settings.max_steps) + " steps";
       return out;
     }
     const double target = sample_times[idx];
@@ -153,7 +148,7 @@ OdeResult integrate_dopri45(const std::function<Vec(double, const Vec&)>& f, dou
     }
     if (step <= 16.0 * kEps * std::max(1.0, std::abs(t))) {
       out.finite = false;
-      out.message = "stopped at t = " + fmt(t, "%.10g") + ": step size underflow (h = " + fmt(step) + ")";
+      out.message = "stopped at t = " + fmt(t, 10) + ": step size underflow (h = " + fmt(step, 4) + ")";
       return out;
     }
     const Vec k2 = f(t + c2 * step, y + step * (a21 * k1));
@@ -183,7 +178,7 @@ OdeResult integrate_dopri45(const std::function<Vec(double, const Vec&)>& f, dou
       if (stop && stop(t, y)) {
         record_reached();
         out.finite = false;
-        out.message = "stopped at t = " + fmt(t, "%.10g") + " by the stop condition";
+        out.message = "stopped at t = " + fmt(t, 10) + " by the stop condition";
         return out;
       }
       record_reached();
@@ -202,15 +197,15 @@ OdeResult integrate_dopri45(const std::function<Vec(double, const Vec&)>& f, dou
 // Settings and helpers
 // ---------------------------------------------------------------------------------------------
 void SimulationSettings::validate(int n) const {
-  if (!finite_positive(t_end)) throw std::invalid_argument("t_end must be finite and > 0, got " + fmt(t_end));
-  if (!finite_positive(rel_tol)) throw std::invalid_argument("rel_tol must be finite and > 0, got " + fmt(rel_tol));
+  if (!finite_positive(t_end)) throw std::invalid_argument("t_end must be finite and > 0, got " + fmt(t_end, 4));
+  if (!finite_positive(rel_tol)) throw std::invalid_argument("rel_tol must be finite and > 0, got " + fmt(rel_tol, 4));
   if (!(std::isfinite(abs_tol) && abs_tol >= 0.0))
-    throw std::invalid_argument("abs_tol must be finite and >= 0, got " + fmt(abs_tol));
+    throw std::invalid_argument("abs_tol must be finite and >= 0, got " + fmt(abs_tol, 4));
   if (!finite_positive(output_dt) || output_dt > t_end)
-    throw std::invalid_argument("output_dt must be finite, > 0 and <= t_end, got " + fmt(output_dt));
+    throw std::invalid_argument("output_dt must be finite, > 0 and <= t_end, got " + fmt(output_dt, 4));
   if (t_end / output_dt > 1e8)
-    throw std::invalid_argument("output_dt: " + fmt(t_end / output_dt) + " samples, more than 1e8");
-  if (!finite_positive(max_step)) throw std::invalid_argument("max_step must be finite and > 0, got " + fmt(max_step));
+    throw std::invalid_argument("output_dt: " + fmt(t_end / output_dt, 4) + " samples, more than 1e8");
+  if (!finite_positive(max_step)) throw std::invalid_argument("max_step must be finite and > 0, got " + fmt(max_step, 4));
   if (x0.size() != 0 && x0.size() != n)
     throw std::invalid_argument("x0 has " + std::to_string(x0.size()) + " entries, the model has " + std::to_string(n) +
                                 " states");
@@ -431,16 +426,16 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
 
   std::ostringstream msg;
   if (r.finite)
-    msg << "simulated " << fmt(s.t_end) << " s (" << ode.message << ")";
+    msg << "simulated " << fmt(s.t_end, 4) << " s (" << ode.message << ")";
   else
     msg << "simulation did not complete: " << ode.message << " (|x| or |x^| > 1e12 or non-finite)";
-  msg << "; |e(0)| = " << fmt(enorm.front()) << ", |e(t_end)| = " << fmt(enorm.back())
-      << "; empirical decay rate " << fmt(r.empirical_decay_rate) << " /s (fit on t in [" << fmt(r.decay_fit_t0)
-      << ", " << fmt(r.decay_fit_t1) << "], |e| > " << fmt(r.decay_fit_floor) << "), certified alpha "
-      << fmt(r.certified_alpha);
+  msg << "; |e(0)| = " << fmt(enorm.front(), 4) << ", |e(t_end)| = " << fmt(enorm.back(), 4)
+      << "; empirical decay rate " << fmt(r.empirical_decay_rate, 4) << " /s (fit on t in [" << fmt(r.decay_fit_t0, 4)
+      << ", " << fmt(r.decay_fit_t1, 4) << "], |e| > " << fmt(r.decay_fit_floor, 4) << "), certified alpha "
+      << fmt(r.certified_alpha, 4);
   if (model.domain) {
-    msg << "; plant inside the domain for " << fmt(100.0 * r.time_in_domain, "%.1f") << " % of the samples";
-    if (r.first_exit_time >= 0.0) msg << ", first left it at t = " << fmt(r.first_exit_time);
+    msg << "; plant inside the domain for " << fmt_fixed(100.0 * r.time_in_domain, 1) << " % of the samples";
+    if (r.first_exit_time >= 0.0) msg << ", first left it at t = " << fmt(r.first_exit_time, 4);
   }
   r.message = msg.str();
   return r;
@@ -561,12 +556,12 @@ void plot_png(const std::string& path, const TSModel& model, const SimulationRes
     for (std::size_t k = 0; k < r.t.size(); ++k) {
       std::snprintf(buf, sizeof buf, "%.10g", r.t[k]);
       f << buf;
-      for (int i = 0; i < n; ++i) f << ' ' << fmt(r.x[k](i), "%.10g");
-      for (int i = 0; i < n; ++i) f << ' ' << fmt(r.xhat[k](i), "%.10g");
-      for (int i = 0; i < n; ++i) f << ' ' << fmt(r.x[k](i) - r.xhat[k](i), "%.10g");
-      f << ' ' << fmt((r.x[k] - r.xhat[k]).norm(), "%.10g");
+      for (int i = 0; i < n; ++i) f << ' ' << fmt(r.x[k](i), 10);
+      for (int i = 0; i < n; ++i) f << ' ' << fmt(r.xhat[k](i), 10);
+      for (int i = 0; i < n; ++i) f << ' ' << fmt(r.x[k](i) - r.xhat[k](i), 10);
+      f << ' ' << fmt((r.x[k] - r.xhat[k]).norm(), 10);
       // ‖e(t)‖ <= √cond(P)·‖e(0)‖·e^{−αt} when V = eᵀPe decays at rate 2α.
-      f << ' ' << fmt(envelope ? std::sqrt(r.cond_P) * e0 * std::exp(-r.certified_alpha * r.t[k]) : kNaN, "%.10g");
+      f << ' ' << fmt(envelope ? std::sqrt(r.cond_P) * e0 * std::exp(-r.certified_alpha * r.t[k]) : kNaN, 10);
       f << '\n';
     }
     if (!f) throw std::runtime_error("plot_png: cannot write the data file " + data.path);
@@ -585,7 +580,7 @@ void plot_png(const std::string& path, const TSModel& model, const SimulationRes
   gp << "set grid\nset key outside right top box\nset xlabel 't [s]'\n";
   gp << "set multiplot\n";
   if (r.first_exit_time >= 0.0)
-    gp << "set arrow 1 from " << fmt(r.first_exit_time, "%.10g") << ", graph 0 to " << fmt(r.first_exit_time, "%.10g")
+    gp << "set arrow 1 from " << fmt(r.first_exit_time, 10) << ", graph 0 to " << fmt(r.first_exit_time, 10)
        << ", graph 1 nohead dt 3 lc rgb 'gray40'\n";
   const std::string d = gp_quote(data.path);
   for (int i = 0; i < n; ++i) {
@@ -611,8 +606,8 @@ void plot_png(const std::string& path, const TSModel& model, const SimulationRes
      << " : NaN) with lines lw 2 lc rgb 'black' title '||e(t)||'";
   if (envelope)
     gp << ", " << d << " using 1:" << 3 + 3 * n << " with lines lw 1.5 dt 3 lc rgb '#9467bd' title "
-       << gp_quote("certified envelope sqrt(cond P) ||e(0)|| exp(-alpha t), alpha = " + fmt(r.certified_alpha) +
-                   ", cond P = " + fmt(r.cond_P, "%.3g"));
+       << gp_quote("certified envelope sqrt(cond P) ||e(0)|| exp(-alpha t), alpha = " + fmt(r.certified_alpha, 4) +
+                   ", cond P = " + fmt(r.cond_P, 3));
   gp << "\nunset multiplot\nset output\n";
 
   const std::string cmd = "gnuplot 2>" + err.path;
@@ -646,9 +641,9 @@ MonteCarloResult monte_carlo(const TSModel& model, const GainsFile& gains, const
                              double error_scale, std::uint64_t seed, double converge_ratio) {
   if (runs <= 0) throw std::invalid_argument("runs must be positive, got " + std::to_string(runs));
   if (!finite_positive(error_scale))
-    throw std::invalid_argument("error_scale must be finite and > 0, got " + fmt(error_scale));
+    throw std::invalid_argument("error_scale must be finite and > 0, got " + fmt(error_scale, 4));
   if (!(converge_ratio > 0.0 && converge_ratio < 1.0))
-    throw std::invalid_argument("converge_ratio must be in (0, 1), got " + fmt(converge_ratio));
+    throw std::invalid_argument("converge_ratio must be in (0, 1), got " + fmt(converge_ratio, 4));
   const int n = model.n();
   MonteCarloResult out;
   out.converge_ratio = converge_ratio;

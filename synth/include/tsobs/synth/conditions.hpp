@@ -12,6 +12,7 @@
 // Every problem carries an explicit margin ε, the normalisation P ⪰ I (or trace P = n), and by
 // default the bounds P ⪯ κ_P I and ‖W_i‖ <= κ_W ([κ_W I, W_i; W_iᵀ, κ_W I] ⪰ 0).
 
+#include "tsobs/model/condition.hpp"
 #include "tsobs/model/ts_model.hpp"
 #include "tsobs/synth/lmi.hpp"
 
@@ -21,7 +22,11 @@
 
 namespace tsobs::synth {
 
-enum class Condition { Nominal, Lipschitz, Structured, Dmvt };
+/// The conditions and their table live in model/ (condition.hpp), shared with verify.
+using Condition = tsobs::Condition;
+using tsobs::condition_info;
+using tsobs::parse_condition;
+using tsobs::to_string;
 enum class Objective {
   Feasible,  ///< maximise the margin t (blocks ⪯ t I … minimise t), α and β fixed
   MaxBeta,   ///< lipschitz: minimise γ; structured: maximise β² (α fixed)
@@ -29,10 +34,8 @@ enum class Objective {
 };
 enum class Normalisation { PGreaterEqualI, TraceEqualsN };
 
-const char* to_string(Condition c);
 const char* to_string(Objective o);
-/// Throws std::invalid_argument("unknown condition 'x' (expected nominal, lipschitz, ...)").
-Condition parse_condition(const std::string& s);
+/// Throws std::invalid_argument("unknown objective 'x' (expected feasible, max-beta or max-alpha)").
 Objective parse_objective(const std::string& s);
 
 struct DesignSettings {
