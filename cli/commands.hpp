@@ -1,7 +1,10 @@
 #pragma once
 // The tsobs program: thin subcommands (parse, call the libraries, print). Exit codes:
 //   0 success (design/verify: verdict "verified"), 1 ran but not verified / not converged,
-//   2 bad input or usage (message on stderr).
+//   2 bad input or usage (message on stderr, naming the field or flag),
+//   3 internal error: the run failed for a reason that is not its input (a library failure such
+//     as CHOLMOD running out of memory, an output write that failed after the path was checked,
+//     an unexpected exception); the message says "internal error".
 #include <CLI/CLI.hpp>
 
 #include <functional>
@@ -12,6 +15,7 @@ namespace tsobs::cli {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitNotVerified = 1;
 inline constexpr int kExitBadInput = 2;
+inline constexpr int kExitInternal = 3;
 
 /// Rejects an output path that cannot be written (a directory, a missing or read-only parent
 /// directory) before any work is done; nothing is created. Throws std::invalid_argument naming `flag`.

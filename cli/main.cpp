@@ -6,6 +6,7 @@
 #include <unistd.h>
 #include <iostream>
 #include <map>
+#include <new>
 #include <stdexcept>
 
 namespace tsobs::cli {
@@ -30,7 +31,7 @@ int main(int argc, char** argv) {
   using namespace tsobs::cli;
   CLI::App app{"tsobs " TSOBS_VERSION
                " - LMI-based observer synthesis for Takagi-Sugeno fuzzy models.\n"
-               "Exit codes: 0 success/verified, 1 not verified, 2 bad input or usage."};
+               "Exit codes: 0 success/verified, 1 not verified, 2 bad input or usage, 3 internal error."};
   app.require_subcommand(1);
   app.option_defaults()->always_capture_default();  // --help shows every default
   app.set_version_flag("--version", std::string("tsobs ") + TSOBS_VERSION);
@@ -69,12 +70,19 @@ int main(int argc, char** argv) {
     if (!sub->parsed()) continue;
     try {
       return run();
-    } catch (const std::invalid_argument& e) {
+    } catch (const std::invalid_argument& e) {  // bad input names its field (STYLE: invalid_argument)
       std::cerr << "tsobs " << sub->get_name() << ": error: " << e.what() << "\n";
       return kExitBadInput;
+    } catch (const std::bad_alloc&) {
+      std::cerr << "tsobs " << sub->get_name() << ": internal error: out of memory\n";
+      return kExitInternal;
     } catch (const std::exception& e) {
-      std::cerr << "tsobs " << sub->get_name() << ": error: " << e.what() << "\n";
-      return kExitBadInput;
+      std::cerr << "tsobs " << sub->get_name() << ": internal error (not a problem of the input): " << e.what()
+                << "\n";
+      return kExitInternal;
+    } catch (...) {
+      std::cerr << "tsobs " << sub->get_name() << ": internal error: an unknown exception\n";
+      return kExitInternal;
     }
   }
   return kExitBadInput;
