@@ -6,6 +6,7 @@
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/synth/design.hpp"
+#include "reference_solvers.hpp"
 #include "tsobs/synth/sdpa.hpp"
 #include "tsobs/verify/certify.hpp"
 

@@ -3,3 +3,9 @@ add_library(tsobs_synth ${TSOBS_SYNTH_SOURCES})
 add_library(tsobs::synth ALIAS tsobs_synth)
 target_include_directories(tsobs_synth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tsobs_synth PUBLIC tsobs::model PRIVATE Ipopt::Ipopt NLopt::nlopt SuiteSparse::CHOLMOD tsobs_warnings)
+
+# The runner of the reference SDP solvers (SDPA, CSDP, DSDP) on exported problems: for the tests
+# and the benchmark, not part of the public API (its header is outside include/).
+add_library(tsobs_reference STATIC ${CMAKE_CURRENT_SOURCE_DIR}/reference/reference_solvers.cpp)
+target_include_directories(tsobs_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/reference)
+target_link_libraries(tsobs_reference PUBLIC tsobs::synth PRIVATE tsobs_warnings)

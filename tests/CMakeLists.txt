@@ -14,9 +14,10 @@ foreach(area model synth verify)
     catch_discover_tests(test_${area} PROPERTIES ENVIRONMENT "TSOBS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   endif()
 endforeach()
-# synth tests may use verify to check their results independently.
+# synth tests may use verify to check their results independently, and run the reference
+# solvers on exported problems.
 if(TARGET test_synth)
-  target_link_libraries(test_synth PRIVATE tsobs::verify)
+  target_link_libraries(test_synth PRIVATE tsobs::verify tsobs_reference)
 endif()
 
 # Command-line tests run the real binary (bad input, exit codes, end-to-end runs).

@@ -8,6 +8,7 @@
 #include "tsobs/synth/backend.hpp"
 #include "tsobs/synth/barrier.hpp"
 #include "tsobs/synth/conditions.hpp"
+#include "reference_solvers.hpp"
 #include "tsobs/synth/sdpa.hpp"
 
 #include <catch2/catch.hpp>

@@ -11,6 +11,7 @@
 #include "tsobs/synth/backend.hpp"
 #include "tsobs/synth/conditions.hpp"
 #include "tsobs/synth/design.hpp"
+#include "reference_solvers.hpp"
 #include "tsobs/synth/sdpa.hpp"
 
 #include <catch2/catch.hpp>
