@@ -3,7 +3,7 @@
 file(GLOB TSOBS_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(TSOBS_BENCH_SOURCES)
   add_executable(tsobs_bench ${TSOBS_BENCH_SOURCES})
-  target_link_libraries(tsobs_bench PRIVATE tsobs::model tsobs::synth tsobs::verify tsobs_reference CLI11::CLI11
+  target_link_libraries(tsobs_bench PRIVATE tsobs::pipeline tsobs_reference CLI11::CLI11
                                             nlohmann_json::nlohmann_json tsobs_warnings)
   target_compile_definitions(tsobs_bench PRIVATE
     TSOBS_BENCH_RESULTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/results"

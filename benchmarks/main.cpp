@@ -69,8 +69,8 @@ void summarise(SolverRecord& rec) {
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return total(a) < total(b); });
   rec.rep = rec.runs[order[(order.size() - 1) / 2]].result;
   rec.med.clear();
-  for (const char* key : {"t_model", "t_build", "t_export", "t_solve", "t_parse", "t_factor", "t_recover",
-                          "t_gains", "t_certify", "t_write", "t_total"}) {
+  for (const char* key : {"t_model", "t_detectability", "t_build", "t_export", "t_solve", "t_parse", "t_factor",
+                          "t_recover", "t_gains", "t_certify", "t_write", "t_total"}) {
     std::vector<double> v;
     for (const auto& r : rec.runs)
       if (r.result.contains(key) && r.result[key].is_number()) v.push_back(r.result[key].get<double>());

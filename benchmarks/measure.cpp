@@ -5,10 +5,10 @@
 #include "tsobs/model/format.hpp"
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
+#include "tsobs/pipeline/design_pipeline.hpp"
 #include "tsobs/synth/design.hpp"
 #include "reference_solvers.hpp"
 #include "tsobs/synth/sdpa.hpp"
-#include "tsobs/verify/certify.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -70,40 +70,25 @@ synth::SolveStatus reference_status(const std::string& s) {
   return synth::SolveStatus::NumericalError;
 }
 
-/// Gains file + certificate + write (when verified): the common tail of every end-to-end run.
-void certify_and_write(const TSModel& model, const synth::DesignSettings& settings, const synth::DesignRun& run,
-                       const ChildTask& task, nlohmann::json& out) {
-  if (!run.has_design) {
+/// The verdict and its record: gains file, verify's certificate (pipeline::certify_run for a
+/// reference's point; the pipeline's own for a tsobs backend), the gains file written when verified.
+void record_verdict(const GainsFile* g, const verify::Certificate& cert, double t_gains, double t_certify,
+                    const ChildTask& task, nlohmann::json& out) {
+  out["t_gains"] = t_gains;
+  out["t_certify"] = t_certify;
+  if (g == nullptr) {
     out["verdict"] = "no design";
-    out["t_gains"] = 0.0;
-    out["t_certify"] = 0.0;
     out["t_write"] = 0.0;
     return;
   }
-  auto t = Clock::now();
-  GainsFile g = synth::to_gains_file(model, settings, run);
-  out["t_gains"] = since(t);
-  t = Clock::now();
-  verify::Certificate cert;
-  try {
-    cert = verify::certify(model, g);
-  } catch (const std::invalid_argument& e) {
-    // As in the CLI: a point that is not a usable design is an inconclusive outcome.
-    cert.verdict = verify::Verdict::Inconclusive;
-    cert.message = std::string("not a usable design: ") + e.what();
-    cert.margin = std::nan("");
-  }
-  out["t_certify"] = since(t);
-  g.verdict = verify::to_string(cert.verdict);
-  g.margin = cert.margin;
-  out["verdict"] = g.verdict;
+  out["verdict"] = g->verdict;
   out["cert_margin"] = json_number(cert.margin);
   out["cert_message"] = cert.message;
-  out["beta"] = json_number(g.beta);
-  out["active_bounds"] = g.active_bounds;
-  t = Clock::now();
+  out["beta"] = json_number(g->beta);
+  out["active_bounds"] = g->active_bounds;
+  const auto t = Clock::now();
   if (cert.verdict == verify::Verdict::Verified)
-    write_gains_file_atomic((std::filesystem::path(task.workdir) / ("gains-" + task.solver + ".json")).string(), g);
+    write_gains_file_atomic((std::filesystem::path(task.workdir) / ("gains-" + task.solver + ".json")).string(), *g);
   out["t_write"] = since(t);
 }
 
@@ -126,15 +111,21 @@ nlohmann::json run_task(const ChildTask& task) {
       return out;
     }
     const synth::DesignSettings settings = bench_settings(task);
-    synth::DesignRun run;
     if (!is_reference(task.solver)) {
-      synth::SolverSettings s;
-      s.time_limit_s = task.time_limit_s;
-      run = synth::solve_design(model, settings, task.solver, s);
+      // The design pipeline as the command line runs it, without the β search (the problem's β
+      // is optimised; the benchmark measures model in → verified gains out of the solve path).
+      pipeline::Settings ps;
+      ps.design = settings;
+      ps.backend = task.solver;
+      ps.solver.time_limit_s = task.time_limit_s;
+      ps.compute_beta_required = false;
+      const pipeline::Result r = pipeline::run_design(model, ps);
+      const synth::DesignRun& run = r.run;
       out["status"] = synth::to_string(run.result.status);
       out["raw_status"] = run.result.raw_status_name;
       out["message"] = run.result.message;
       out["iterations"] = run.result.iterations;
+      out["t_detectability"] = r.timings.detectability_s;
       out["t_build"] = run.build_time_s;
       out["t_export"] = 0.0;
       out["t_parse"] = 0.0;
@@ -143,7 +134,11 @@ nlohmann::json run_task(const ChildTask& task) {
       out["t_factor"] = nullptr;  // not exposed by the backends
       out["objective"] = json_number(run.objective);
       out["worst_lambda_max"] = json_number(run.result.worst_lambda_max);
+      out["vars"] = run.formulation.problem.num_vars();
+      out["blocks"] = static_cast<int>(run.formulation.problem.blocks.size());
+      record_verdict(r.gains ? &*r.gains : nullptr, r.certificate, r.timings.gains_s, r.timings.certify_s, task, out);
     } else {
+      synth::DesignRun run;
       auto t = Clock::now();
       run.formulation = synth::build_formulation(model, settings);
       run.build_time_s = since(t);
@@ -183,10 +178,17 @@ nlohmann::json run_task(const ChildTask& task) {
       run.recover_time_s = since(t);
       out["t_recover"] = run.recover_time_s;
       std::filesystem::remove(dat);
+      out["vars"] = run.formulation.problem.num_vars();
+      out["blocks"] = static_cast<int>(run.formulation.problem.blocks.size());
+      if (run.has_design) {
+        t = Clock::now();
+        const pipeline::Certified c = pipeline::certify_run(model, settings, run);
+        // certify_run makes the gains file and certifies it: both in one stage here.
+        record_verdict(&c.gains, c.certificate, 0.0, since(t), task, out);
+      } else {
+        record_verdict(nullptr, {}, 0.0, 0.0, task, out);
+      }
     }
-    out["vars"] = run.formulation.problem.num_vars();
-    out["blocks"] = static_cast<int>(run.formulation.problem.blocks.size());
-    certify_and_write(model, settings, run, task, out);
   } catch (const std::exception& e) {
     out["status"] = "error";
     out["message"] = e.what();

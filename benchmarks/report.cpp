@@ -270,7 +270,8 @@ void write_profile(const Options& opt, const Machine& m, const std::vector<Row>&
   std::ofstream os(opt.out_dir + "/profile.md");
   os << "# Where the time goes\n\n"
      << "Stage timings, " << opt.repeats_text() << ", measured inside the child process of each run (" << when
-     << "). Stages: **model** = load and validate the model file; **build** = formulation assembly "
+     << "). Stages: **model** = load and validate the model file; **detect** = the detectability analysis "
+        "that the design pipeline runs before any solve (tsobs backends only); **build** = formulation assembly "
         "(build_formulation; DesignRun::build_time_s); **export** = write the .dat-s (references only); "
         "**solve** = DesignRun::solve_time_s for the tsobs backends, the whole solver process for the references "
         "(start-up, file read, solve, solution write); **parse** = run_reference_solver reading the solver's output "
@@ -285,17 +286,17 @@ void write_profile(const Options& opt, const Machine& m, const std::vector<Row>&
     if (!wanted(row)) continue;
     any = true;
     os << "## " << row.label() << " (" << row.vars << " variables, " << row.blocks << " blocks)\n\n"
-       << "| solver | status | model | build | export | solve | (factor) | parse | recover | gains | certify | write | "
-          "total | solve share |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+       << "| solver | status | model | detect | build | export | solve | (factor) | parse | recover | gains | certify | "
+          "write | total | solve share |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const SolverRecord& s : row.solvers) {
       if (s.skipped) {
-        os << "| " << s.solver << " | skipped: " << s.skip_reason << " ||||||||||||\n";
+        os << "| " << s.solver << " | skipped: " << s.skip_reason << " |||||||||||||\n";
         continue;
       }
       const double total = med(s, "t_total");
       os << "| " << s.solver << " | " << status_cell(s);
-          for (const char* k : {"t_model", "t_build", "t_export", "t_solve", "t_factor", "t_parse", "t_recover", "t_gains",
-                            "t_certify", "t_write", "t_total"})
+      for (const char* k : {"t_model", "t_detectability", "t_build", "t_export", "t_solve", "t_factor", "t_parse",
+                            "t_recover", "t_gains", "t_certify", "t_write", "t_total"})
         os << " | " << secs(med(s, k));
       os << " | " << (total > 0 ? g(100.0 * med(s, "t_solve") / total, 3) + " %" : "") << " |\n";
     }

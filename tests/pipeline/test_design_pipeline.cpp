@@ -1,0 +1,128 @@
+// The design pipeline (docs/design.md §9): each outcome from a model whose answer is known — the
+// paper's set-up (a re-checked detectability certificate, no solve), the encoder set-up (verified,
+// with the β the domain requires), a run stopped by its iteration limit (never a design, even
+// where its point verifies) — and bad settings refused before any work.
+
+#include "tsobs/model/model_file.hpp"
+#include "tsobs/pipeline/design_pipeline.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <string>
+
+using namespace tsobs;
+using Catch::Matchers::Contains;
+
+namespace {
+
+TSModel example(const std::string& name) {
+  return load_model_file(std::string(TSOBS_SOURCE_DIR) + "/examples/" + name + ".json");
+}
+
+pipeline::Settings lipschitz_max_beta() {
+  pipeline::Settings s;
+  s.design.condition = Condition::Lipschitz;
+  s.design.objective = synth::Objective::MaxBeta;
+  // A short β search: its lower estimate is not what these tests check.
+  s.beta.max_evaluations = 200;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("pipeline: default settings are valid, bad ones are refused before any work", "[unit][pipeline]") {
+  CHECK_NOTHROW(pipeline::Settings{}.validate());
+  pipeline::Settings s;
+  s.backend = "no-such-backend";
+  CHECK_THROWS_AS(s.validate(), std::invalid_argument);
+  s = {};
+  s.solver.time_limit_s = std::nan("");
+  CHECK_THROWS_AS(s.validate(), std::invalid_argument);
+  s = {};
+  s.design.epsilon = -1.0;
+  CHECK_THROWS_AS(s.validate(), std::invalid_argument);
+  // A condition without the data it needs: structured on a model without a mismatch channel.
+  s = {};
+  s.design.condition = Condition::Structured;
+  s.design.objective = synth::Objective::MaxBeta;
+  CHECK_THROWS_AS(pipeline::run_design(example("two-rule"), s), std::invalid_argument);
+}
+
+TEST_CASE("pipeline: auto is the barrier for affine problems and ipopt for max-alpha", "[unit][pipeline]") {
+  synth::DesignSettings d;
+  CHECK(pipeline::resolve_backend("auto", d) == "barrier");
+  d.objective = synth::Objective::MaxAlpha;
+  CHECK(pipeline::resolve_backend("auto", d) == "ipopt");
+  CHECK(pipeline::resolve_backend("nlopt", d) == "nlopt");
+}
+
+TEST_CASE("pipeline: the paper's sensor is decided by the detectability certificate, without a solve",
+          "[unit][pipeline]") {
+  const pipeline::Result r = pipeline::run_design(example("fjrm-paper"), lipschitz_max_beta());
+  CHECK(r.outcome == pipeline::Outcome::NotDetectable);
+  CHECK(r.verdict == verify::Verdict::Infeasible);
+  REQUIRE(r.detectability_check);
+  CHECK(r.detectability_check->valid);
+  CHECK(r.run.result.status == synth::SolveStatus::NotRun);
+  CHECK_FALSE(r.gains);
+  CHECK_FALSE(r.observer_proved);
+}
+
+TEST_CASE("pipeline: the encoder set-up is verified, with beta_required and the verdict in the gains file",
+          "[unit][pipeline]") {
+  const TSModel model = example("fjrm-encoder");
+  const pipeline::Result r = pipeline::run_design(model, lipschitz_max_beta());
+  CHECK(r.outcome == pipeline::Outcome::Decided);
+  CHECK(r.finished);
+  CHECK(r.backend == "barrier");
+  REQUIRE(r.verified());
+  REQUIRE(r.gains);
+  CHECK(r.gains->verdict == "verified");
+  // The β search ran: a certified upper bound at least its attained lower estimate.
+  REQUIRE(r.beta_bound);
+  CHECK(std::isfinite(r.beta_required));
+  CHECK(r.beta_required >= r.beta_required_lower);
+  CHECK(r.gains->beta_required == r.beta_required);
+  // β* is four decades short of the domain's β: the LMI is verified, the observer is not proved.
+  CHECK(r.gains->beta < r.beta_required);
+  CHECK_FALSE(r.observer_proved);
+  // The gains file as the pipeline returns it is what verify proves again from the file alone.
+  const verify::Certificate again = verify::certify(model, *r.gains);
+  CHECK(again.verdict == verify::Verdict::Verified);
+}
+
+TEST_CASE("pipeline: a run stopped by its iteration limit is not a design, even where its point verifies",
+          "[unit][pipeline]") {
+  pipeline::Settings s = lipschitz_max_beta();
+  s.compute_beta_required = false;
+  s.solver.max_iterations = 5;  // far short of the ~20 the FJRM needs
+  const pipeline::Result r = pipeline::run_design(example("fjrm-encoder"), s);
+  CHECK(r.run.result.status == synth::SolveStatus::IterationLimit);
+  CHECK_FALSE(r.finished);
+  CHECK(r.outcome == pipeline::Outcome::Stopped);
+  CHECK(r.verdict == verify::Verdict::Inconclusive);
+  CHECK_THAT(r.message, Contains("stopped"));
+  REQUIRE(r.gains);
+  CHECK(r.gains->verdict == "inconclusive");
+  // Without the search, only the model's own closed-form bound is recorded.
+  CHECK_FALSE(r.beta_bound);
+}
+
+TEST_CASE("pipeline: certify_run decides a point made elsewhere", "[unit][pipeline]") {
+  const TSModel model = example("two-rule");
+  synth::DesignSettings d;
+  const synth::DesignRun run = synth::solve_design(model, d, "barrier");
+  REQUIRE(run.has_design);
+  const pipeline::Certified c = pipeline::certify_run(model, d, run);
+  CHECK(c.certificate.verdict == verify::Verdict::Verified);
+  CHECK(c.gains.verdict == "verified");
+  // A tampered point: the gains reversed and scaled by 1e6. −He(P G C) then becomes a huge
+  // +He(P G C) term, indefinite or (for P G ∝ Cᵀ) positive semidefinite with C's direction
+  // positive: the block cannot stay negative definite whatever the design was.
+  synth::DesignRun bad = run;
+  for (Mat& G : bad.design.G) G *= -1e6;
+  const pipeline::Certified cb = pipeline::certify_run(model, d, bad);
+  CHECK(cb.certificate.verdict != verify::Verdict::Verified);
+  CHECK(cb.gains.verdict == verify::to_string(cb.certificate.verdict));
+}
