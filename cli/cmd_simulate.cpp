@@ -130,8 +130,7 @@ int run_simulate(const SimulateOptions& o) {
 
 Runner add_simulate(CLI::App& app) {
   auto o = std::make_shared<SimulateOptions>();
-  app.add_option("MODEL", o->model_path, "Model file (JSON)")->required()->check(CLI::ExistingFile);
-  app.add_option("GAINS", o->gains_path, "Gains file (JSON)")->required()->check(CLI::ExistingFile);
+  add_model_and_gains(app, o->model_path, o->gains_path);
   app.add_option("--t-end", o->t_end, "Horizon [s]");
   app.add_option("--x0", o->x0, "Plant initial state, one value per state (default: at rest)")->expected(-1);
   app.add_option("--error0", o->error0, "Initial estimation error e(0) = x(0) - xhat(0), one value per state "

@@ -33,20 +33,19 @@ int run_verify(const VerifyOptions& o) {
   const verify::Certificate c = verify::certify(model, g, cs);
   const bool proved = c.verdict == verify::Verdict::Verified && c.covers_observer;
   if (o.json) {
-    nlohmann::json j;
-    j["verdict"] = verify::to_string(c.verdict);
-    j["message"] = c.message;
-    j["margin"] = c.margin;
-    j["proof_bound"] = c.proof_bound;
-    j["max_real_eig"] = c.max_real_eig_rules;
-    j["max_real_eig_combinations"] = c.max_real_eig_combinations;
-    j["condition"] = g.condition;
-    j["alpha"] = g.alpha;
-    j["beta"] = json_number(g.beta);
-    j["beta_required"] = json_number(g.beta_required);
-    j["observer_proved"] = proved;
-    j["guarantee"] = c.guarantee;
-    j["blocks"] = nlohmann::json::array();
+    nlohmann::json j = {{"verdict", verify::to_string(c.verdict)},
+                        {"message", c.message},
+                        {"margin", c.margin},
+                        {"proof_bound", c.proof_bound},
+                        {"max_real_eig", c.max_real_eig_rules},
+                        {"max_real_eig_combinations", c.max_real_eig_combinations},
+                        {"condition", g.condition},
+                        {"alpha", g.alpha},
+                        {"beta", json_number(g.beta)},
+                        {"beta_required", json_number(g.beta_required)},
+                        {"observer_proved", proved},
+                        {"guarantee", c.guarantee},
+                        {"blocks", nlohmann::json::array()}};
     for (const auto& b : c.blocks)
       j["blocks"].push_back({{"name", b.name}, {"lambda_max", b.lambda_max}, {"proof_bound", b.proof_bound}, {"proved", b.proved}});
     std::cout << j.dump(2) << "\n";
@@ -71,8 +70,7 @@ int run_verify(const VerifyOptions& o) {
 
 Runner add_verify(CLI::App& app) {
   auto o = std::make_shared<VerifyOptions>();
-  app.add_option("MODEL", o->model_path, "Model file (JSON)")->required()->check(CLI::ExistingFile);
-  app.add_option("GAINS", o->gains_path, "Gains file (JSON)")->required()->check(CLI::ExistingFile);
+  add_model_and_gains(app, o->model_path, o->gains_path);
   app.add_flag("--json", o->json, "Print one JSON object");
   app.add_option("--combinations", o->combinations, "Random convex combinations of the rules to check")
       ->check(integer_at_least("the number of combinations", 0));

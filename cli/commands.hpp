@@ -21,6 +21,9 @@ inline constexpr int kExitInternal = 3;
 /// directory) before any work is done; nothing is created. Throws std::invalid_argument naming `flag`.
 void check_output_path(const std::string& path, const char* flag);
 
+/// The positional MODEL and GAINS arguments of the commands that read a design (verify, simulate).
+void add_model_and_gains(CLI::App& app, std::string& model_path, std::string& gains_path);
+
 /// Each subcommand registers its options on `app` and returns the function that runs it.
 using Runner = std::function<int()>;
 Runner add_analyze(CLI::App& app);

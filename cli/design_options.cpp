@@ -9,16 +9,24 @@
 namespace tsobs::cli {
 namespace {
 
-std::optional<double> parse_bound(const std::string& s, const char* flag) {
-  if (s == "none") return std::nullopt;
+/// The whole of `s` as a finite number, or nothing (empty, trailing characters, NaN, inf, out of
+/// range).
+std::optional<double> finite_value(const std::string& s) {
   std::size_t used = 0;
   double v = 0.0;
   try {
     v = std::stod(s, &used);
   } catch (const std::exception&) {
-    used = 0;
+    return std::nullopt;
   }
-  if (used != s.size() || !std::isfinite(v) || v <= 0.0)
+  if (used != s.size() || s.empty() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+std::optional<double> parse_bound(const std::string& s, const char* flag) {
+  if (s == "none") return std::nullopt;
+  const std::optional<double> v = finite_value(s);
+  if (!v || *v <= 0.0)
     throw std::invalid_argument(std::string(flag) + ": expected a positive number or 'none', got '" + s + "'");
   return v;
 }
@@ -31,15 +39,8 @@ CLI::Validator finite_number(const std::string& what, double lo, bool lo_strict,
   const std::string expect = "expected " + what + ", a finite number " + range;
   return CLI::Validator(
       [=](std::string& s) -> std::string {
-        std::size_t used = 0;
-        double v = 0.0;
-        try {
-          v = std::stod(s, &used);
-        } catch (const std::exception&) {
-          used = 0;
-        }
-        const bool ok = used == s.size() && !s.empty() && std::isfinite(v) && (lo_strict ? v > lo : v >= lo) &&
-                        (!hi_strict || v < *hi_strict);
+        const std::optional<double> v = finite_value(s);
+        const bool ok = v && (lo_strict ? *v > lo : *v >= lo) && (!hi_strict || *v < *hi_strict);
         return ok ? std::string() : expect + ", got '" + s + "'";
       },
       "NUMBER " + range, "finite_number");

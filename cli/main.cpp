@@ -25,6 +25,11 @@ void check_output_path(const std::string& path, const char* flag) {
     throw std::invalid_argument(std::string(flag) + ": cannot write '" + path + "': directory '" + parent.string() +
                                 "' is not writable");
 }
+
+void add_model_and_gains(CLI::App& app, std::string& model_path, std::string& gains_path) {
+  app.add_option("MODEL", model_path, "Model file (JSON)")->required()->check(CLI::ExistingFile);
+  app.add_option("GAINS", gains_path, "Gains file (JSON)")->required()->check(CLI::ExistingFile);
+}
 }  // namespace tsobs::cli
 
 int main(int argc, char** argv) {

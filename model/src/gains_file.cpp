@@ -298,21 +298,8 @@ GainsFile gains_from_json(const json& j) {
 }
 
 GainsFile load_gains_file(const std::string& path) {
-  const std::string text = detail::read_text_file<GainsFileError>(path, "gains file");
-  json j;
-  try {
-    j = detail::parse_json_text(text);
-  } catch (const detail::JsonTextError& e) {
-    using K = detail::JsonTextError::Kind;
-    const std::string field = detail::shorten_path(e.field);
-    if (e.kind == K::Syntax)
-      throw GainsFileError(path + ": not valid JSON (truncated or corrupt?)" +
-                           (field.empty() ? "" : " (in the value of " + field + ")") + ": " +
-                           detail::printable(e.what()) +
-                           (e.byte ? " (byte " + std::to_string(e.byte) + ")" : ""));
-    throw GainsFileError((field.empty() ? std::string("(root)") : field) + ": " + detail::printable(e.what()) + " (in " +
-                         path + ")");
-  }
+  const json j = detail::parse_file_json<GainsFileError>(detail::read_text_file<GainsFileError>(path, "gains file"),
+                                                          path, " (truncated or corrupt?)");
   try {
     return gains_from_json(j);
   } catch (const GainsFileError& e) {

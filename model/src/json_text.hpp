@@ -202,4 +202,20 @@ inline nlohmann::json parse_json_text(const std::string& text) {
   }
 }
 
+/// parse_json_text of a file's text, its errors as Error (a std::invalid_argument): a syntax error
+/// names the file first, with `syntax_hint` after "not valid JSON", and the field where it
+/// occurred; a number that overflows, a duplicate key or too deep a nesting names the field.
+template <class Error>
+nlohmann::json parse_file_json(const std::string& text, const std::string& source, const char* syntax_hint = "") {
+  try {
+    return parse_json_text(text);
+  } catch (const JsonTextError& e) {
+    const std::string field = shorten_path(e.field);
+    if (e.kind == JsonTextError::Kind::Syntax)  // about the text, so the file first; the field says where
+      throw Error(source + ": not valid JSON" + syntax_hint + (field.empty() ? "" : " (in the value of " + field + ")") +
+                  ": " + printable(e.what()) + (e.byte ? " (byte " + std::to_string(e.byte) + ")" : ""));
+    throw Error((field.empty() ? std::string("(root)") : field) + ": " + printable(e.what()) + " (in " + source + ")");
+  }
+}
+
 }  // namespace tsobs::detail

@@ -133,6 +133,29 @@ std::pair<double, double> get_interval(const json& j, const std::string& field) 
   return {lo, hi};
 }
 
+/// A box keyed by name ({"x1": [lo, hi], ...}): every name of `names` exactly once, no other key.
+/// `kind` ("state", "input") names the keys in messages, `missing_hint` follows a missing one.
+Box named_box(const json& obj, const std::string& field, const std::vector<std::string>& names, const char* kind,
+              const char* missing_hint) {
+  const int count = static_cast<int>(names.size());
+  Box b;
+  b.lo = Vec::Zero(count);
+  b.hi = Vec::Zero(count);
+  std::vector<bool> given(count, false);
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    const int s = index_of(names, it.key());
+    if (s < 0)
+      fail(join(field, it.key()), "unknown " + std::string(kind) + " '" + it.key() + "' (" + kind + "s: " + list(names) + ")");
+    const auto [lo, hi] = get_interval(it.value(), join(field, it.key()));
+    b.lo(s) = lo;
+    b.hi(s) = hi;
+    given[s] = true;
+  }
+  for (int s = 0; s < count; ++s)
+    if (!given[s]) fail(field, "missing " + std::string(kind) + " '" + names[s] + "'" + missing_hint);
+  return b;
+}
+
 json vec_to_json(const Vec& v) {
   json a = json::array();
   for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i) + 0.0);  // + 0.0 maps −0 to +0
@@ -239,22 +262,8 @@ TSModel general_from_json(const json& j) {
   }
 
   if (j.contains("domain")) {
-    const json& d = require_object(j["domain"], "domain");
-    Box b;
-    b.lo = Vec::Zero(n);
-    b.hi = Vec::Zero(n);
-    std::vector<bool> given(n, false);
-    for (auto it = d.begin(); it != d.end(); ++it) {
-      const int s = index_of(m.states, it.key());
-      if (s < 0) fail(join("domain", it.key()), "unknown state '" + it.key() + "' (states: " + list(m.states) + ")");
-      const auto [lo, hi] = get_interval(it.value(), join("domain", it.key()));
-      b.lo(s) = lo;
-      b.hi(s) = hi;
-      given[s] = true;
-    }
-    for (int s = 0; s < n; ++s)
-      if (!given[s]) fail("domain", "missing state '" + m.states[s] + "' (give every state a range)");
-    m.domain = b;
+    m.domain = named_box(require_object(j["domain"], "domain"), "domain", m.states, "state",
+                         " (give every state a range)");
   }
 
   if (j.contains("input_range")) {
@@ -268,18 +277,7 @@ TSModel general_from_json(const json& j) {
       b.lo.setConstant(lo);
       b.hi.setConstant(hi);
     } else {
-      require_object(r, "input_range");
-      std::vector<bool> given(nu, false);
-      for (auto it = r.begin(); it != r.end(); ++it) {
-        const int s = index_of(m.inputs, it.key());
-        if (s < 0) fail(join("input_range", it.key()), "unknown input '" + it.key() + "' (inputs: " + list(m.inputs) + ")");
-        const auto [lo, hi] = get_interval(it.value(), join("input_range", it.key()));
-        b.lo(s) = lo;
-        b.hi(s) = hi;
-        given[s] = true;
-      }
-      for (int s = 0; s < nu; ++s)
-        if (!given[s]) fail("input_range", "missing input '" + m.inputs[s] + "'");
+      b = named_box(require_object(r, "input_range"), "input_range", m.inputs, "input", "");
     }
     m.input_range = b;
   }
@@ -462,19 +460,7 @@ TSModel parse_model(const std::string& text, const std::string& source) {
     std::snprintf(buf, sizeof buf, "0x%02X", static_cast<unsigned char>(text[bad]));
     throw ModelFileError(source + ": not UTF-8 text (invalid byte " + buf + " at offset " + std::to_string(bad) + ")");
   }
-  json j;
-  try {
-    j = detail::parse_json_text(text);
-  } catch (const detail::JsonTextError& e) {
-    using K = detail::JsonTextError::Kind;
-    const std::string field = detail::shorten_path(e.field);
-    if (e.kind == K::Syntax)  // about the text, so the file first; the field says where
-      throw ModelFileError(source + ": not valid JSON" + (field.empty() ? "" : " (in the value of " + field + ")") +
-                           ": " + detail::printable(e.what()) + (e.byte ? " (byte " + std::to_string(e.byte) + ")" : ""));
-    throw ModelFileError((field.empty() ? std::string("(root)") : field) + ": " + detail::printable(e.what()) + " (in " +
-                         source + ")");
-  }
-  return model_from_json(j, source);
+  return model_from_json(detail::parse_file_json<ModelFileError>(text, source), source);
 }
 
 TSModel load_model_file(const std::string& path) {
