@@ -24,7 +24,7 @@ find_package(SuiteSparse REQUIRED)  # cmake/FindSuiteSparse.cmake (CHOLMOD)
 
 # -march=native lets Eigen's dense kernels use the build machine's vector units (AVX2/FMA,
 # AVX-512): the barrier backend's FJRM solve takes about 20 % less time (measured on the benchmark
-# machine, DESIGN.md §8). It applies to every target alike: Eigen objects compiled with different
+# machine, docs/design.md §8). It applies to every target alike: Eigen objects compiled with different
 # vector widths must not meet in one program (their alignment differs). -ffp-contract=off keeps
 # our own scalar expressions rounded operation by operation, the model verify/'s rounding-error
 # bounds are stated in (GCC would otherwise fuse a*b + c in C++ code; Eigen's explicit FMA

@@ -1,4 +1,4 @@
-# tsobs_bench: solve time against rule count (DESIGN.md §8). Not part of the test suite: no ctest
+# tsobs_bench: solve time against rule count (docs/design.md §8). Not part of the test suite: no ctest
 # registration. Run it with benchmarks/run.sh (see benchmarks/README.md).
 file(GLOB TSOBS_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(TSOBS_BENCH_SOURCES)

@@ -11,7 +11,7 @@
 
 namespace tsobs::bench {
 
-/// Objectives agree when |a − b| / max(|a|, |b|) <= this (DESIGN.md §8: "agree to 1e-5").
+/// Objectives agree when |a − b| / max(|a|, |b|) <= this (docs/design.md §8: "agree to 1e-5").
 inline constexpr double kAgreeTol = 1e-5;
 
 struct Options {

@@ -68,7 +68,7 @@ nlohmann::json fjrm_model_json(const std::string& premise_set) {
     throw std::invalid_argument("premise_set: expected z2 or paper16, got '" + premise_set + "'");
   // Table 3 parameters and Table 4 domain are the plant's defaults (fjrm.hpp); only the sensor
   // set differs from the paper: the encoder x1 makes the common angle offset observable
-  // (DESIGN.md §2), so a common-P design exists.
+  // (docs/design.md §2), so a common-P design exists.
   return {{"plant", "fjrm"},
           {"name", "fjrm-" + premise_set + "-encoder"},
           {"coordinates", "full"},

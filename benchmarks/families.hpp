@@ -1,5 +1,5 @@
 #pragma once
-// The benchmark's problem families (DESIGN.md §8), written as model files so that every
+// The benchmark's problem families (docs/design.md §8), written as model files so that every
 // measured run starts from "model in" (a file) and ends with "verified gains out".
 //
 //   fjrm-z2        FJRM, exact 2-rule model (premise z), encoder + velocity y = (x1, x4)

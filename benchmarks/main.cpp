@@ -1,4 +1,4 @@
-// tsobs_bench: solve time against rule count (DESIGN.md §8).
+// tsobs_bench: solve time against rule count (docs/design.md §8).
 //
 //   tsobs_bench [--quick] [--max-rules R] [--repeats K] [--backends ipopt,barrier,...]
 //               [--references sdpa,dsdp,csdp] [--out DIR] [--time-limit S] [--row-limit S] ...
@@ -86,7 +86,7 @@ void summarise(SolverRecord& rec) {
   rec.cpu_s = median(cpu);
 }
 
-/// Reference agreement and which tsobs backends match (DESIGN.md §8: a row counts only where at
+/// Reference agreement and which tsobs backends match (docs/design.md §8: a row counts only where at
 /// least one reference reports optimal, tsobs matches it to 1e-5, and finished references agree).
 void compare(Row& row) {
   std::vector<const SolverRecord*> refs;
@@ -215,7 +215,7 @@ struct RowPlan {
 int bench_main(int argc, char** argv) {
   Options opt;
   std::string backends = "ipopt,nlopt,barrier", references = "sdpa,dsdp,csdp";
-  CLI::App app{"tsobs_bench: solve time against rule count (DESIGN.md §8)"};
+  CLI::App app{"tsobs_bench: solve time against rule count (docs/design.md §8)"};
   app.add_flag("--quick", opt.quick, "Under a minute: FJRM rows and synthetic r <= 64, 1 repeat, short limits");
   auto* mr = app.add_option("--max-rules", opt.max_rules, "Largest synthetic rule count (power of two, <= 4096)");
   app.add_option("--min-rules", opt.min_rules, "Smallest synthetic rule count (power of two; default 2)");
@@ -234,7 +234,7 @@ int bench_main(int argc, char** argv) {
                  ->check(CLI::PositiveNumber);
   app.add_option("--short-below", opt.short_below_s, "End-to-end time below which a run counts as short [s]")
       ->check(CLI::PositiveNumber);
-  auto* il = app.add_option("--ipopt-max-rules", opt.ipopt_max_rules, "Run ipopt only up to this r (MUMPS runs out of memory at 1024, DESIGN.md §4)");
+  auto* il = app.add_option("--ipopt-max-rules", opt.ipopt_max_rules, "Run ipopt only up to this r (MUMPS runs out of memory at 1024, docs/design.md §4)");
   auto* nl = app.add_option("--nlopt-max-rules", opt.nlopt_max_rules, "Run nlopt only up to this r");
   app.add_option("--csdp-max-rules", opt.csdp_max_rules, "Run CSDP only up to this r (dense Schur complement)");
   app.add_option("--seed", opt.seed, "Seed of the synthetic family");
@@ -403,7 +403,7 @@ int bench_main(int argc, char** argv) {
       } else if (s == "csdp" && row.rules > opt.csdp_max_rules) {
         rec.skipped = true;
         rec.skip_reason = "r > " + std::to_string(opt.csdp_max_rules) +
-                          " (CSDP forms the dense Schur matrix: 280 s at r = 256, DESIGN.md §4)";
+                          " (CSDP forms the dense Schur matrix, over two minutes at r = 256: docs/design.md §4)";
       } else if (synthetic && dropped.count(s)) {
         rec.skipped = true;
         rec.skip_reason = dropped[s];

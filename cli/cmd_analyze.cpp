@@ -41,7 +41,7 @@ int run_analyze(const AnalyzeOptions& o) {
   }
 
   // A certificate proposed by the analysis counts only after the independent re-check of
-  // verify/ (DESIGN.md §6.3); then no common-P observer exists for this sensor set and alpha.
+  // verify/ (docs/design.md §6.3); then no common-P observer exists for this sensor set and alpha.
   // The exit code stays 0: the analysis ran (design and verify carry the verdict in theirs).
   std::optional<verify::CertificateCheck> chk;
   if (rep.certificate) chk = verify::check_infeasibility_certificate(model.A, model.C, *rep.certificate);

@@ -316,7 +316,7 @@ Runner add_design(CLI::App& app) {
       ->check(finite_number("the backend tolerance", 0.0, true, 1.0));
   app.add_option("--formulation", o->formulation,
                  "full | reduced (gains eliminated by the projection lemma where the condition allows it, "
-                 "DESIGN.md 4)");
+                 "docs/design.md §4)");
   app.add_option("--scale-states", o->scale_states,
                  "none | auto: balance the states by a power-of-2 diagonal scaling x = D x~ before solving "
                  "(exact for nominal, dmvt, structured; refused for lipschitz); the gains file is in the original "

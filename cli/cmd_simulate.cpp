@@ -1,4 +1,4 @@
-// tsobs simulate MODEL GAINS: nonlinear plant with the fuzzy observer (DESIGN.md §6.4–5):
+// tsobs simulate MODEL GAINS: nonlinear plant with the fuzzy observer (docs/design.md §6.4–5):
 // CSV, plots (the paper's Figs 5–9 and ‖e(t)‖ against the certified envelope), Eq 37 errors,
 // the empirical decay rate, the time spent inside the design domain, Monte Carlo.
 #include "commands.hpp"

@@ -1,4 +1,4 @@
-// tsobs verify MODEL GAINS [--json]: the solver-independent certificate of DESIGN.md §6.
+// tsobs verify MODEL GAINS [--json]: the solver-independent certificate of docs/design.md §6.
 // Exit 0 verified, 1 not verified, 2 bad input (another model's gains, corrupt file, ...).
 #include "commands.hpp"
 #include "design_options.hpp"

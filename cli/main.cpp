@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
     if (!sub->parsed()) continue;
     try {
       return run();
-    } catch (const std::invalid_argument& e) {  // bad input names its field (STYLE: invalid_argument)
+    } catch (const std::invalid_argument& e) {  // bad input: thrown as invalid_argument, naming its field
       std::cerr << "tsobs " << sub->get_name() << ": error: " << e.what() << "\n";
       return kExitBadInput;
     } catch (const std::bad_alloc&) {

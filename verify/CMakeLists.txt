@@ -1,4 +1,4 @@
-# verify depends on model only: it must never include synth (DESIGN.md §9).
+# verify depends on model only: it must never include synth (docs/design.md §9).
 file(GLOB TSOBS_VERIFY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(tsobs_verify ${TSOBS_VERIFY_SOURCES})
 add_library(tsobs::verify ALIAS tsobs_verify)

@@ -1,4 +1,4 @@
-// Detectability of a T-S model (DESIGN.md §2; contract in tsobs/model/detectability.hpp).
+// Detectability of a T-S model (docs/design.md §2; contract in tsobs/model/detectability.hpp).
 //
 // Three independent pieces of linear algebra, all on orthonormal bases from SVDs / QR:
 //  1. PBH per rule: rank [A_i − λI; C] at every computed eigenvalue λ of A_i.

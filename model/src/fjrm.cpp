@@ -1,4 +1,4 @@
-// Flexible-joint robot manipulator: plant, exact T-S model, mismatch bounds (DESIGN.md §1–§3;
+// Flexible-joint robot manipulator: plant, exact T-S model, mismatch bounds (docs/design.md §1–§3;
 // Electronics 2022, 11, 1569, Eqs 1–27, Tables 2–4).
 #include "tsobs/model/fjrm.hpp"
 #include "tsobs/model/format.hpp"
@@ -179,7 +179,7 @@ Vec FjrmPlant::premises(const Vec& x) const {
   if (premise_set_ == FjrmPremises::Z2) return Vec::Constant(1, zv);
   const FjrmParams& p = params_;
   Vec q(4);
-  // Q1 = a41, Q2 = a42, Q3 = a51, Q4 = a52 of A(z) (full coordinates, DESIGN.md §1).
+  // Q1 = a41, Q2 = a42, Q3 = a51, Q4 = a52 of A(z) (full coordinates, docs/design.md §1).
   q << -zv / p.Jm, zv / p.Jm, zv / p.Jg, -(zv + p.Ka) / p.Jg;
   return q;
 }
@@ -279,7 +279,7 @@ TSModel make_fjrm_model(const FjrmOptions& o) {
     // (e.g. rule 1: Q1 at z_max, Q2 at z_min). Writing a41 = v1, a42 = v2 literally would give
     // a local model whose joint torque depends on the absolute angles (a41 + a42 ≠ 0): 14 of the
     // 16 rules would then lose the common angle offset invariance A_i (1,1,1,0,0,0)ᵀ = 0 of the
-    // physical plant (DESIGN.md §2) and would not map to the twist coordinates. Instead each rule
+    // physical plant (docs/design.md §2) and would not map to the twist coordinates. Instead each rule
     // takes the coefficient of d as the mean of what its two premises ask:
     //   row 4: c4 = (v1 − v2)/2,          (Q1 − Q2)/2        = −z/Jm   on the true A(z)
     //   row 5: c5 = (v3 − v4 − Ka/Jg)/2,  (Q3 − Q4 − Ka/Jg)/2 = z/Jg
@@ -313,7 +313,7 @@ TSModel make_fjrm_model(const FjrmOptions& o) {
   ur.hi = Vec::Constant(1, o.u_max);
   m.input_range = ur;
 
-  // Structured mismatch (DESIGN.md §3). With B_i = B, Δ = (A(z) − A(ẑ)) x, and A(z) − A(ẑ) is
+  // Structured mismatch (docs/design.md §3). With B_i = B, Δ = (A(z) − A(ẑ)) x, and A(z) − A(ẑ) is
   // nonzero only in the d-coefficients of rows 4 and 5, so
   //   Δ = H (z(d) − z(d̂)) d,   H = (0,0,0,−1/Jm,1/Jg,0)ᵀ (twist: (0,0,−1/Jm,1/Jg,0)ᵀ),
   // i.e. φ = (z(d) − z(d̂))·d. (A premise clipped to its bounds gives Σh_i(ẑ)A_i = A(z') with z'

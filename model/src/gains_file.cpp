@@ -1,4 +1,4 @@
-// Gains file, schema version 1 (docs/gains-file.md; DESIGN.md §7): JSON (de)serialisation with
+// Gains file, schema version 1 (docs/gains-file.md; docs/design.md §7): JSON (de)serialisation with
 // field-named errors, and the atomic write that never leaves a half-written or clobbered file.
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/format.hpp"

@@ -1,4 +1,4 @@
-// Model files (DESIGN.md §7): parsing with exhaustive, field-named validation, and the canonical
+// Model files (docs/design.md §7): parsing with exhaustive, field-named validation, and the canonical
 // form behind the model fingerprint.
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/model/format.hpp"

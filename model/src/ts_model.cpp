@@ -1,5 +1,5 @@
 // T-S model data, memberships (paper Eqs 17–27 with the corrected L2) and the plant of a model
-// whose premises are linear in the state (DESIGN.md §1, §2).
+// whose premises are linear in the state (docs/design.md §1, §2).
 #include "tsobs/model/ts_model.hpp"
 #include "tsobs/model/format.hpp"
 
@@ -80,7 +80,7 @@ Grade grade(const Premise& pr, double q) {
   return {t, 1.0 - t, inside};
 }
 
-/// The plant of a T-S model whose premises are Q_j = coeffs_j·x (DESIGN.md §2): f = ts_rhs.
+/// The plant of a T-S model whose premises are Q_j = coeffs_j·x (docs/design.md §2): f = ts_rhs.
 class LinearPremiseTsPlant final : public Plant {
  public:
   explicit LinearPremiseTsPlant(TSModel model) : model_(std::move(model)) {}

@@ -1,4 +1,4 @@
-// The β mismatch bound (DESIGN.md §5; beta_bound.hpp): global search for the lower estimate,
+// The β mismatch bound (docs/design.md §5; beta_bound.hpp): global search for the lower estimate,
 // closed-form or linear-premise certified upper bound.
 //
 // ---- Search (lower estimate) -----------------------------------------------------------------

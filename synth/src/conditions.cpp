@@ -1,4 +1,4 @@
-// The four design conditions of DESIGN.md §3 as LMI problems (conditions.hpp), and the recovery
+// The four design conditions of docs/design.md §3 as LMI problems (conditions.hpp), and the recovery
 // of a design from a solution.
 //
 // Layout of x: the entries P(a, b), a >= b, row by row; then W_i(a, j) for every gain, row by

@@ -1,4 +1,4 @@
-// The LMI layer (lmi.hpp, DESIGN.md §4): dense evaluation of the blocks, for checks and tests.
+// The LMI layer (lmi.hpp, docs/design.md §4): dense evaluation of the blocks, for checks and tests.
 // Backends read the sparse coefficients directly and never call these in their inner loops.
 
 #include "tsobs/synth/lmi.hpp"

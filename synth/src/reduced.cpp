@@ -1,4 +1,4 @@
-// The reduced formulation (reduced.hpp, DESIGN.md §4): W_i eliminated by the projection lemma,
+// The reduced formulation (reduced.hpp, docs/design.md §4): W_i eliminated by the projection lemma,
 // and the gains recovered rule by rule by Finsler's explicit choice W_i = (σ_i/2) Cᵀ.
 //
 // The reduced problem is derived from build_formulation's full problem (bound_w = none) by

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Numerically hard cases through the real binary (tsobs issue 6): the verdict the CLI prints, its
+# Numerically hard cases through the real binary (README "What tsobs guarantees"): the verdict the CLI prints, its
 # exit code (0 verified, 1 not), no crash or hang, and --time-limit honoured. Models in
 # tests/hard/ (each file's "description" says what is known about it analytically).
 #  1. nearly infeasible LMIs, both sides of an analytically known edge;

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# "Nothing is lost" (DESIGN.md §7: gains files are written atomically; a failed design never
+# "Nothing is lost" (docs/design.md §7: gains files are written atomically; a failed design never
 # overwrites an existing one):
 #  a) an existing gains file is byte-identical, with the same mtime and inode, after a design
 #     that fails (infeasible, not verified, stopped by SIGINT or SIGTERM mid-solve), and no

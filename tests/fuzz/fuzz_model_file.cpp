@@ -47,7 +47,7 @@ void exercise(const tsobs::TSModel& m, const std::string& text) {
     for (Eigen::Index i = 0; i < h.size(); ++i)
       if (!(h(i) >= 0.0 && h(i) <= 1.0)) bug("membership " + std::to_string(i) + " = " + num(h(i)) + " outside [0, 1]", text);
     if (!(std::abs(h.sum() - 1.0) <= tol)) bug("memberships sum to " + num(h.sum()) + ", not 1", text);
-    // The T-S identity behind the memberships (DESIGN.md §1): L1·Max + L2·Min = Q for Q in
+    // The T-S identity behind the memberships (docs/design.md §1): L1·Max + L2·Min = Q for Q in
     // [Min, Max], so Σ_i h_i·(Max if rule i is Big in premise j, else Min) = clamp(Q_j).
     if (!m.premises.empty()) {
       const tsobs::Vec q = m.premise_values(x);

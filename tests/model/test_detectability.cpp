@@ -1,4 +1,4 @@
-// Detectability analysis (DESIGN.md §2): PBH per rule, common unobservable subspace, quotient
+// Detectability analysis (docs/design.md §2): PBH per rule, common unobservable subspace, quotient
 // model, dual certificate. Models are built by hand with planted structure, so every expected
 // answer is known independently of the code under test.
 
@@ -110,7 +110,7 @@ void require_certificate(const std::vector<Mat>& A, const Mat& C, const Infeasib
   CHECK(min_eig(sum) >= -tol);
 }
 
-/// FJRM A(z) of DESIGN.md §1 with Table 3 parameters, full coordinates.
+/// FJRM A(z) of docs/design.md §1 with Table 3 parameters, full coordinates.
 Mat fjrm_A(double z) {
   const double Jm = 0.0059, Jg = 0.0201, Ja = 0.00687, Ka = 0.0202, Dg = 0.0624, Da = 0.00988,
                Fv = 0.000986;

@@ -1,4 +1,4 @@
-// FJRM plant and its exact T-S models (DESIGN.md §1–§3).
+// FJRM plant and its exact T-S models (docs/design.md §1–§3).
 #include "tsobs/model/fjrm.hpp"
 
 #include <catch2/catch.hpp>
@@ -239,7 +239,7 @@ TEST_CASE("FJRM premise bounds come from the deflection range of the domain", "[
 }
 
 TEST_CASE("FJRM local models keep the common angle offset (A_i v = 0)", "[unit][fjrm]") {
-  // DESIGN.md §2: v = (1,1,1,0,0,0) is invisible from x4 in every local model.
+  // docs/design.md §2: v = (1,1,1,0,0,0) is invisible from x4 in every local model.
   Vec v(6);
   v << 1, 1, 1, 0, 0, 0;
   for (FjrmPremises p : {FjrmPremises::Paper16, FjrmPremises::Z2}) {

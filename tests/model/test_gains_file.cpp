@@ -1,4 +1,4 @@
-// Gains file schema v1 and the atomic write (DESIGN.md §7, docs/gains-file.md).
+// Gains file schema v1 and the atomic write (docs/design.md §7, docs/gains-file.md).
 #include "tsobs/model/gains_file.hpp"
 
 #include <catch2/catch.hpp>

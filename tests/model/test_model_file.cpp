@@ -1,4 +1,4 @@
-// Model files (DESIGN.md §7), the general T-S model and its plant, and the fingerprint.
+// Model files (docs/design.md §7), the general T-S model and its plant, and the fingerprint.
 #include "tsobs/model/fjrm.hpp"
 #include "tsobs/model/model_file.hpp"
 

@@ -1,4 +1,4 @@
-// Unit tests of the β mismatch bound (synth/src/beta_bound.cpp, DESIGN.md §5): analytic
+// Unit tests of the β mismatch bound (synth/src/beta_bound.cpp, docs/design.md §5): analytic
 // suprema on hand-made linear-premise models, reproducibility, lower <= upper, the FJRM's closed
 // form, detection of a wrong "certified" bound, bad input.
 #include "tsobs/synth/beta_bound.hpp"

@@ -1,6 +1,6 @@
 // Unit tests of the design conditions (synth/src/conditions.cpp) and of the design driver
 // (synth/src/design.cpp). The rule and bound blocks are compared with the dense formulas of
-// DESIGN.md §3, written out again here independently of the block builder.
+// docs/design.md §3, written out again here independently of the block builder.
 
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/synth/conditions.hpp"
@@ -89,7 +89,7 @@ Unknowns read_unknowns(const Formulation& f, const Vec& x) {
   return u;
 }
 
-// DESIGN.md §3, rule i, written densely.
+// docs/design.md §3, rule i, written densely.
 Mat rule_formula(const TSModel& m, const Formulation& f, const Mat& P, const Mat& W, const Mat& A, double alpha,
                  double gamma, double beta2, double t) {
   const int n = f.n;
@@ -253,7 +253,7 @@ TEST_CASE("variables: P, one W per gain, one scalar", "[unit][conditions]") {
   CHECK(build_formulation(m, s).problem.blocks.size() == 3);  // rules + P >= I only
 }
 
-TEST_CASE("rule blocks equal the dense formulas of DESIGN.md section 3", "[unit][conditions]") {
+TEST_CASE("rule blocks equal the dense formulas of docs/design.md §3", "[unit][conditions]") {
   const TSModel m = small_model();
   for (Condition c : {Condition::Nominal, Condition::Lipschitz, Condition::Structured, Condition::Dmvt})
     for (Objective o : {Objective::Feasible, Objective::MaxBeta, Objective::MaxAlpha}) {

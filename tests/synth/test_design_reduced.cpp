@@ -1,4 +1,4 @@
-// solve_design with DesignSettings::reduced (design.hpp, DESIGN.md §4): the W-eliminated problem
+// solve_design with DesignSettings::reduced (design.hpp, docs/design.md §4): the W-eliminated problem
 // is solved, the gains recovered at a back-off of γ/β² from the reduced optimum, and the design
 // is a point of the full formulation with unbounded gains. Checked: the reduced optimum brackets
 // the full optimum (reduced <= full at any gain bound, full at a bound the recovered gains

@@ -1,4 +1,4 @@
-// Numerically hard cases (tsobs issue 6) through the library: design + solver-independent
+// Numerically hard cases (README "What tsobs guarantees") through the library: design + solver-independent
 // certification. Every expected answer is known analytically (see each model's description in
 // tests/hard/): nothing may come back verified unless it is, and time limits are honoured.
 

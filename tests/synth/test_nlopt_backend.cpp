@@ -212,7 +212,7 @@ TEST_CASE("nlopt backend: the three algorithms agree where they converge", "[uni
       INFO(algo << " on " << c.name);
       const SolveResult r = solve(c.p, algo);
       INFO(r.message);
-      // MMA and CCSAQ may stop short at a nonsmooth optimum (DESIGN.md §4); whatever they return
+      // MMA and CCSAQ may stop short at a nonsmooth optimum (docs/design.md §4); whatever they return
       // as Optimal or Feasible must satisfy the blocks and lie above the optimum (a minimum).
       if (algo == "LD_SLSQP") REQUIRE(r.status == SolveStatus::Optimal);
       if (r.status == SolveStatus::Optimal || r.status == SolveStatus::Feasible) {

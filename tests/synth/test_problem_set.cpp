@@ -1,4 +1,4 @@
-// The ONE problem set, run against every backend (STYLE.md: OSQP's GENERATE over backends).
+// The ONE problem set, run against every backend (as OSQP runs its tests with GENERATE over backends).
 // Each problem has a known answer: an exact optimum, a bound from a certificate, or an
 // independent proof of (in)feasibility computed here without any solver. Backends are
 // compared on invariants (objective, margin, eigenvalue signs), never on iterates.
@@ -41,8 +41,8 @@ namespace {
 
 // The default solver tolerance is 1e-8; objectives are compared to 1e-6 relative (absolute
 // near 0): a backend's error measure is scaled (Ipopt's by its multipliers, a barrier's by
-// its duality gap), and two decades absorb that scaling. The reference comparison of DESIGN.md
-// §8 is 1e-5.
+// its duality gap), and two decades absorb that scaling. The reference comparison of
+// docs/design.md §8 is 1e-5.
 constexpr double kObjTol = 1e-6;
 
 double lambda_max(const Mat& M) {
@@ -319,7 +319,7 @@ TEST_CASE("problem 6: lipschitz max-beta agrees with SDPA and CSDP", "[problem][
       INFO(solver << " objective " << r.objective << ", " << backend << " " << run.objective);
       // 1e-5: the issue's agreement with the references. nlopt's formulation (λ_max constraints,
       // nonsmooth where the top eigenvalue is repeated) stops about 1e-5 above the optimum
-      // (measured 1.05e-5 here; DESIGN.md §4 measured MMA/CCSAQ 0.5 % above): it is held to the
+      // (measured 1.05e-5 here; docs/design.md §4 measured MMA/CCSAQ 0.5 % above): it is held to the
       // backends' mutual agreement of 1e-4 instead, and the shortfall is reported in the notes.
       const double rel = backend == "nlopt" ? 1e-4 : 1e-5;
       CHECK_THAT(run.objective, WithinRel(r.objective, rel));

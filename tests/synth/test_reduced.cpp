@@ -1,4 +1,4 @@
-// Unit tests of the reduced formulation (synth/src/reduced.cpp, DESIGN.md §4): the projected
+// Unit tests of the reduced formulation (synth/src/reduced.cpp, docs/design.md §4): the projected
 // blocks are N_Vᵀ M_i N_V, the reduced optimum is the full optimum with unbounded gains (an
 // infimum: reduced <= full at every gain bound κ_W, and the recovered gains attain it), the
 // recovered gains make every full block negative definite, bad input, and solve times.

@@ -1,4 +1,4 @@
-// Certification (DESIGN.md §6.1–6.3): hand-made models whose answers are known in closed form,
+// Certification (docs/design.md §6.1–6.3): hand-made models whose answers are known in closed form,
 // tampered gains, Rump's positive-definiteness test on matrices whose exact eigenvalues are known,
 // and the dual-certificate checker on the FJRM's invisible angle offset.
 
@@ -74,7 +74,7 @@ GainsFile gains_for(const TSModel& m, const std::string& condition, const Mat& P
 
 GainsFile good_nominal(const TSModel& m) { return gains_for(m, "nominal", Mat::Identity(2, 2), {good_gain(), good_gain()}); }
 
-// The FJRM's A(z) (DESIGN.md §1, Table 3) at a given joint stiffness z.
+// The FJRM's A(z) (docs/design.md §1, Table 3) at a given joint stiffness z.
 Mat fjrm_A(double z) {
   const FjrmParams p;
   Mat A = Mat::Zero(6, 6);

@@ -1,4 +1,4 @@
-// Simulation (DESIGN.md §6.4–6.5): the Dormand–Prince integrator against closed-form solutions,
+// Simulation (docs/design.md §6.4–6.5): the Dormand–Prince integrator against closed-form solutions,
 // the observer's error dynamics against the matrix exponential, Eq 37, the decay-rate fit,
 // domain exit, blow-up detection, CSV/PNG output and Monte Carlo.
 
@@ -311,7 +311,7 @@ TEST_CASE("simulate: FJRM from rest leaves the paper's domain", "[unit][simulate
   const SimulationResult r = simulate(m, g, s);
   INFO(r.message);
   REQUIRE(r.finite);
-  // u = sin(πt) from rest drives the rates negative at once (DESIGN.md §1): the exit is reported.
+  // u = sin(πt) from rest drives the rates negative at once (docs/design.md §1): the exit is reported.
   CHECK(r.first_exit_time >= 0.0);
   CHECK(r.first_exit_time < 1.0);
   CHECK(r.time_in_domain < 1.0);

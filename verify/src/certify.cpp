@@ -1,4 +1,4 @@
-// Solver-independent certification of a gains file (DESIGN.md §6.1–6.3).
+// Solver-independent certification of a gains file (docs/design.md §6.1–6.3).
 //
 // What is proved. Let P̃ = fl((P + Pᵀ)/2) (exactly symmetric: fl(a + b) is commutative) and let
 // G_i be the gains exactly as stored. Every block of the recorded condition is rebuilt in double
@@ -14,7 +14,7 @@
 // P̃ is only the Lyapunov certificate: the observer uses the G_i alone, so replacing P by its
 // symmetric part is legitimate (V = eᵀP̃e).
 //
-// This file must never include anything from synth/ (DESIGN.md §9).
+// This file must never include anything from synth/ (docs/design.md §9).
 
 #include "tsobs/verify/certify.hpp"
 #include "tsobs/model/condition.hpp"
@@ -460,7 +460,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
     all_proved = all_proved && bc.proved;
   }
 
-  // --- eigenvalues of the error dynamics (DESIGN.md §6.2)
+  // --- eigenvalues of the error dynamics (docs/design.md §6.2)
   const std::size_t r = sys.size();
   std::vector<Mat> closed(r);
   out.max_real_eig_rules = -std::numeric_limits<double>::infinity();
@@ -486,7 +486,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
                                " over the " + (info.on_jacobian_vertices ? std::string("vertices") : std::string("rules")) + ", " + fmt(out.max_real_eig_combinations, 3) + " over " +
                                std::to_string(settings.random_combinations) + " random convex combinations";
 
-  // --- verdict (DESIGN.md §6.3)
+  // --- verdict (docs/design.md §6.3)
   const bool beyond_rounding = all_beyond && out.margin >= settings.margin_factor * out.proof_bound;
   if (all_proved && beyond_rounding) {
     out.verdict = Verdict::Verified;
@@ -551,7 +551,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
     }
   }
 
-  // --- what the proof covers (DESIGN.md §3 notes, §5)
+  // --- what the proof covers (docs/design.md §3 notes, §5)
   if (out.verdict != Verdict::Verified) {
     out.covers_observer = false;
     out.guarantee = "nothing is proved: the verdict is " + std::string(to_string(out.verdict));

@@ -1,4 +1,4 @@
-// Simulation of plant and observer together (DESIGN.md §2, §6.4–5): adaptive Dormand–Prince
+// Simulation of plant and observer together (docs/design.md §2, §6.4–5): adaptive Dormand–Prince
 // 5(4), the relative error of Eq 37, decay rate, domain membership, CSV and gnuplot plots,
 // Monte Carlo over initial errors. Depends on model/ only (never synth/).
 
@@ -635,7 +635,7 @@ void plot_png(const std::string& path, const TSModel& model, const SimulationRes
 }
 
 // ---------------------------------------------------------------------------------------------
-// Monte Carlo (DESIGN.md §6.5)
+// Monte Carlo (docs/design.md §6.5)
 // ---------------------------------------------------------------------------------------------
 MonteCarloResult monte_carlo(const TSModel& model, const GainsFile& gains, const SimulationSettings& s, int runs,
                              double error_scale, std::uint64_t seed, double converge_ratio) {

@@ -1,5 +1,5 @@
 #pragma once
-// Detectability of a T-S model (DESIGN.md §2): PBH per rule, the common unobservable subspace
+// Detectability of a T-S model (docs/design.md §2): PBH per rule, the common unobservable subspace
 // of all rules, the rules restricted to it, the observable quotient model, and a candidate
 // dual certificate (Z_i) proving that no common-P observer exists.
 //
@@ -33,7 +33,7 @@ struct UnobservableMode {
   bool undetectable = false;       ///< Re λ >= -alpha
 };
 
-/// A dual certificate of infeasibility of He(P A_i − W_i C) + 2αP ≺ 0, P ≻ 0 (DESIGN.md §4, §6):
+/// A dual certificate of infeasibility of He(P A_i − W_i C) + 2αP ≺ 0, P ≻ 0 (docs/design.md §2, §6.3):
 /// Z_i ⪰ 0, C Z_i = 0, Σ_i (A_i Z_i + Z_i A_iᵀ + 2α Z_i) ⪰ 0, Σ_i tr Z_i > 0.
 /// (Then Σ_i tr((He(P A_i − W_i C) + 2αP) Z_i) = tr(P Σ_i(...)) >= 0, a contradiction.)
 /// The same certificate refutes `lipschitz` and `structured` (their (1,1) blocks add a PSD term)

@@ -1,5 +1,5 @@
 #pragma once
-// Flexible-joint robot manipulator (DESIGN.md §1; Electronics 2022, 11, 1569, Eqs 1–14, Table 3).
+// Flexible-joint robot manipulator (docs/design.md §1; Electronics 2022, 11, 1569, Eqs 1–14, Table 3).
 //
 // State x = (θm, θg, θa, ωm, ωg, ωa), input u = τ_input, deflection d = x1 − x2.
 //   τ_g = k1 d + sign(d) k2 d² + k3 d³ = z(d) d,   z(d) = k1 + k2|d| + k3 d².
@@ -33,7 +33,7 @@ struct FjrmParams {
 Box fjrm_paper_domain();
 
 /// Coordinates of the FJRM model: the full six states, or the twist (observable quotient)
-/// model q = (x1 − x2, x2 − x3, x4, x5, x6) of DESIGN.md §2.
+/// model q = (x1 − x2, x2 − x3, x4, x5, x6) of docs/design.md §2.
 enum class FjrmCoordinates { Full, Twist };
 
 /// Premise sets: the paper's four entries Q1..Q4 (16 rules) or the single scalar z (2 rules).
@@ -67,7 +67,7 @@ class FjrmPlant final : public Plant {
   double joint_slope(double d) const;
   /// Deflection d = x1 − x2 (full) or q1 (twist).
   double deflection(const Vec& x) const;
-  /// A(z) of DESIGN.md §1 in the plant's coordinates.
+  /// A(z) of docs/design.md §1 in the plant's coordinates.
   Mat A_of_z(double z) const;
   Mat B() const;
   const FjrmParams& params() const { return params_; }
@@ -84,7 +84,7 @@ class FjrmPlant final : public Plant {
 std::vector<std::string> fjrm_state_names(FjrmCoordinates coords);
 
 /// The twist map T (5 × 6): q = T x = (x1 − x2, x2 − x3, x4, x5, x6). ker T = span(1,1,1,0,0,0),
-/// the common angle offset of DESIGN.md §2; T A_i = A_q,i T for every rule.
+/// the common angle offset of docs/design.md §2; T A_i = A_q,i T for every rule.
 Mat fjrm_twist_matrix();
 
 /// "full"/"twist" and "paper16"/"z2" (the model-file spellings).

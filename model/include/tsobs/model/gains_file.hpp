@@ -1,5 +1,5 @@
 #pragma once
-// Gains file (JSON, versioned schema, DESIGN.md §7). What an embedded observer loads and what
+// Gains file (JSON, versioned schema, docs/design.md §7). What an embedded observer loads and what
 // `tsobs verify` certifies. Schema (version 1) documented in docs/gains-file.md.
 
 #include "tsobs/model/ts_model.hpp"

@@ -1,5 +1,5 @@
 #pragma once
-// Model files (JSON, DESIGN.md §7). Two forms:
+// Model files (JSON, docs/design.md §7). Two forms:
 //
 //  1. A general T-S model:
 //     { "name": "example", "states": ["x1","x2"], "inputs": ["u"], "outputs": ["y"],

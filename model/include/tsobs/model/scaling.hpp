@@ -1,5 +1,5 @@
 #pragma once
-// Diagonal state scaling of a T-S model (tsobs issue 6, "badly scaled plants").
+// Diagonal state scaling of a T-S model for badly scaled plants (docs/design.md §3).
 //
 //   x = D x~,  D = diag(2^e_1, ..., 2^e_n)  (integer exponents: every product with D or D^-1 is
 //   exact in binary floating point unless it over- or underflows, which scale_model checks).
@@ -11,7 +11,7 @@
 // and a design (P~, G~_i) of the scaled model maps back to the original coordinates as
 //   P = D^-1 P~ D^-1,  G_i = D G~_i   (so A_i − G_i C = D (A~_i − G~_i C~) D^-1).
 //
-// For which conditions this is exact (DESIGN.md §3), with M~ the scaled block:
+// For which conditions this is exact (docs/design.md §3), with M~ the scaled block:
 //   nominal, dmvt   He(P(A − GC)) + 2αP = D^-1 [He(P~(A~ − G~C~)) + 2αP~] D^-1: a congruence, so
 //                   the original block is negative definite iff the scaled one is; same α.
 //   structured      blkdiag(D^-1, I) M~ blkdiag(D^-1, I) = [He(P(A − GC)) + 2αP + β²EᵀE, PH;

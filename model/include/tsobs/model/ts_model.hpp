@@ -1,5 +1,5 @@
 #pragma once
-// The Takagi–Sugeno model: immutable data (DESIGN.md §1, §2, §9).
+// The Takagi–Sugeno model: immutable data (docs/design.md §1, §2, §9).
 //
 //   x' = Σ_i h_i(z) (A_i x + B_i u),   y = C x,   z = premise values.
 //
@@ -41,7 +41,7 @@ struct Premise {
   std::vector<int> depends_on;
 };
 
-/// Structured mismatch Δ = H φ with ‖φ‖ <= β‖E e‖ (DESIGN.md §3, `structured`).
+/// Structured mismatch Δ = H φ with ‖φ‖ <= β‖E e‖ (docs/design.md §3, `structured`).
 struct Mismatch {
   Mat H;  ///< n × q
   Mat E;  ///< s × n
@@ -76,7 +76,7 @@ struct TSModel {
   /// significant bit (the paper's Table 2 order). Empty for a model given as local models only.
   std::vector<Premise> premises;
 
-  /// Design domain of the states (DESIGN.md §1, Table 4). Empty optional: no domain given.
+  /// Design domain of the states (docs/design.md §1, Table 4). Empty optional: no domain given.
   std::optional<Box> domain;
   /// Range of the input(s) over the domain, when known.
   std::optional<Box> input_range;
@@ -99,7 +99,7 @@ struct TSModel {
   int m() const { return static_cast<int>(inputs.size()); }
   int p() const { return static_cast<int>(C.rows()); }
   int rules() const { return static_cast<int>(A.size()); }
-  /// True when every rule has the same B (then the input term cancels in Δ, DESIGN.md §2).
+  /// True when every rule has the same B (then the input term cancels in Δ, docs/design.md §2).
   bool common_b() const;
   /// True when every premise depends on measured states only (then ẑ = z and `nominal`
   /// proves the observer). A model with one rule has no premise and counts as measured.

@@ -1,5 +1,5 @@
 #pragma once
-// The β mismatch bound (DESIGN.md §5; paper Eqs 34–35). With e = x − x̂ and ẑ = z(x̂),
+// The β mismatch bound (docs/design.md §5; paper Eqs 34–35). With e = x − x̂ and ẑ = z(x̂),
 //
 //   Δ(x, x̂, u) = Σ_i (h_i(z) − h_i(ẑ)) (A_i x + B_i u),    β_req = sup ‖Δ‖ / ‖x − x̂‖
 //

@@ -1,5 +1,5 @@
 #pragma once
-// The four design conditions of DESIGN.md §3, built as LMI problems (lmi.hpp), and the recovery
+// The four design conditions of docs/design.md §3, built as LMI problems (lmi.hpp), and the recovery
 // of the gains G_i = P⁻¹ W_i from a solution. With He(X) = X + Xᵀ, W_i = P G_i, for every rule i:
 //
 //   nominal     He(P A_i − W_i C) + 2αP ≺ 0,  P ≻ 0
@@ -48,7 +48,7 @@ struct DesignSettings {
   /// P ⪯ κ_P I; nullopt = no bound. Default keeps cond(P) <= 1e4 with P ⪰ I.
   std::optional<double> bound_p = 1e4;
   /// ‖W_i‖₂ <= κ_W; nullopt = no bound. Keeps the gains finite where the optimum is only
-  /// approached as they blow up (DESIGN.md §3).
+  /// approached as they blow up (docs/design.md §3).
   std::optional<double> bound_w = 1e4;
   /// Upper bound on α for MaxAlpha (keeps the NLP bounded when the gains are unbounded).
   double alpha_max = 1e3;
@@ -56,7 +56,7 @@ struct DesignSettings {
   /// blocks (~1e-13·‖M‖) and below anything a design cares about.
   double epsilon = 1e-6;
   Normalisation normalisation = Normalisation::PGreaterEqualI;
-  /// Use the reduced (W eliminated) formulation where it applies (DESIGN.md §4).
+  /// Use the reduced (W eliminated) formulation where it applies (docs/design.md §4).
   bool reduced = false;
   /// Throws std::invalid_argument naming the option (negative α/β, NaN, β missing, ...).
   void validate() const;

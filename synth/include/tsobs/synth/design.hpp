@@ -1,6 +1,6 @@
 #pragma once
 // The design driver: condition -> LMI problem -> backend -> recovered gains -> gains file
-// (DESIGN.md §3, §4, §7). The gains file it produces is "inconclusive" until verify/ has
+// (docs/design.md §3, §4, §7). The gains file it produces is "inconclusive" until verify/ has
 // certified it: a backend's success is only a claim.
 
 #include "tsobs/model/gains_file.hpp"
@@ -43,7 +43,7 @@ struct DesignRun {
 /// design. When solver.x0 is empty the start is default_start(). Throws std::invalid_argument
 /// for bad settings / an unknown backend (before any solve); solver trouble is a status.
 ///
-/// settings.reduced = true solves build_reduced_formulation instead (DESIGN.md §4; valid only
+/// settings.reduced = true solves build_reduced_formulation instead (docs/design.md §4; valid only
 /// with per-rule unbounded gains: bound_w none, not dmvt, not max-alpha — otherwise
 /// std::invalid_argument naming "reduced"), then recovers the gains with recover_reduced_gains.
 /// At the reduced max-beta optimum a rule block sits on its margin and the gains are unbounded,
@@ -67,7 +67,7 @@ DesignRun solve_design(const TSModel& model, const DesignSettings& settings, con
 /// the run has no recovered design.
 GainsFile to_gains_file(const TSModel& model, const DesignSettings& settings, const DesignRun& run);
 
-/// Bisection on α, the cross-check of the direct max-alpha NLP (DESIGN.md §3). Each step solves
+/// Bisection on α, the cross-check of the direct max-alpha NLP (docs/design.md §3). Each step solves
 /// the feasibility problem (objective feasible, α fixed: minimise t with rule blocks ⪯ tI) and
 /// calls α feasible when the recovered design's margin −λ_max of the rule blocks (recomputed
 /// densely, without t) is >= ε, i.e. the blocks hold as posed in max-alpha. A solve that does

@@ -1,5 +1,5 @@
 #pragma once
-// The LMI layer (DESIGN.md §4): scalar decision variables, symmetric blocks that are affine in
+// The LMI layer (docs/design.md §4): scalar decision variables, symmetric blocks that are affine in
 // them (plus bilinear terms x_a·x_b, used only for the α·P of max-alpha), a linear objective.
 //
 //   minimise  cᵀx

@@ -1,5 +1,5 @@
 #pragma once
-// The reduced formulation (DESIGN.md §4 "reduced formulation (elimination)"): the per-rule gains
+// The reduced formulation (docs/design.md §4 "reduced formulation (elimination)"): the per-rule gains
 // W_i are eliminated exactly by the projection lemma (Gahinet & Apkarian 1994) / Finsler's lemma.
 //
 // A rule block of conditions.hpp is Q_i(P, γ|β², t) − He(U W_i V) with U = [I_n; 0] and
@@ -19,7 +19,7 @@
 // (a rule block at its margin) the gain grows without bound: the full problem's optimum with
 // unbounded gains is then an infimum, approached as W → ∞.
 //
-// How to use (not wired into design.cpp): when DesignSettings::reduced is set and
+// How solve_design uses it (DesignSettings::reduced; design.hpp): when
 //   settings.bound_w == nullopt, the condition has per-rule gains (not dmvt) and the objective
 //   is not max-alpha,
 // solve build_reduced_formulation(model, settings).problem with any backend, read P with

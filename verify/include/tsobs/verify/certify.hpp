@@ -1,5 +1,5 @@
 #pragma once
-// Solver-independent certification (DESIGN.md §6). Takes a model and a gains file only: it
+// Solver-independent certification (docs/design.md §6). Takes a model and a gains file only: it
 // rebuilds every block of the recorded condition from the model and the recovered G_i (never
 // the solver's W_i), and proves negativity with a rounding-aware Cholesky test (Rump 2006).
 // This file must never include anything from synth/.

@@ -1,5 +1,5 @@
 #pragma once
-// Simulation of the nonlinear plant with the fuzzy observer (DESIGN.md §2, §6.4–5).
+// Simulation of the nonlinear plant with the fuzzy observer (docs/design.md §2, §6.4–5).
 
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/ts_model.hpp"
