@@ -1,4 +1,4 @@
-file(GLOB TSOBS_SYNTH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB TSOBS_SYNTH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/barrier/*.cpp)
 add_library(tsobs_synth ${TSOBS_SYNTH_SOURCES})
 add_library(tsobs::synth ALIAS tsobs_synth)
 target_include_directories(tsobs_synth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

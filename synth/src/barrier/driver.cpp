@@ -1,0 +1,378 @@
+// Structured log-barrier backend "barrier" (DESIGN.md §4): interior-point path following on the
+// LMI problem of lmi.hpp, with the Newton matrix assembled sparse and factorised by CHOLMOD.
+// Two algorithms share the structured machinery (SolverSettings::algorithm):
+//
+// "primal" — the primal log-barrier method of Boyd & Vandenberghe 2004, ch. 11. Follows the
+// central path of
+//   f_t(x) = t cᵀx − Σ_k log det Z_k(x) − Σ_j [log(x_j − l_j) + log(u_j − x_j)],
+//   Z_k(x) = −M_k(x) − εI,
+// for t ← μt (μ = 10), each centring by damped Newton with a backtracking line search that
+// keeps every Z_k positive definite (its Cholesky succeeds) and every finite bound strict.
+// Stopping rule: after centring at t, (Z_k⁻¹/t) is dual feasible and cᵀx − p* <= m/t with
+// m = Σ_k size(Z_k) + number of finite bounds (the barrier parameter; B&V §11.2.2); stop when
+//   m/t <= tolerance · max(1, |cᵀx|).
+// A centring ends when the Newton decrement satisfies λ²/2 <= 1e-10 (or λ² stops shrinking
+// below 1e-5, the rounding floor at large t: quadratic convergence would have divided it).
+//
+// "primal-dual" (the default) — the same Newton matrix with the dual iterate X_k in place of
+// Z_k⁻¹/t: B_ij = Σ_k tr(F_ki X_k F_kj Z_k⁻¹), the HKM direction with Mehrotra's
+// predictor–corrector (Helmberg–Rendl–Vanderbei–Wolkowicz 1996, Kojima–Shindoh–Hara 1997,
+// Monteiro 1997; what SDPA does), x kept strictly feasible. B is formed as a Gram matrix of
+// H_i = L⁻¹ F_i R (Z = L Lᵀ, X = R Rᵀ) and X dZ Z⁻¹ of the direction from the same factors, so
+// that near the optimum, where Z⁻¹ ~ 1/μ, B dx = rhs still means dual feasibility of the step
+// up to rounding relative to those factors (gram_kernel; the first iteration of a phase, which
+// reuses the barrier Hessian, is the exception, harmless at the starting μ0; so is a damped
+// direction, kCollapse, which solves B dx = rhs only approximately). Stopping rule: the gap
+// Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) — or below the effect of the dual
+// residual, once that has stopped falling — with the dual residual
+// r = c + Σ_k tr(F_k· X_k) − w_l + w_u small enough that its effect, estimated as
+// max_j |r_j|·max(1, |x_j|), is below 100·tolerance·max(1, |cᵀx|) (details at follow_path_pd). A stall
+// close to that returns the best point as Feasible with its gap bound; a stall far from it
+// restarts with the primal method. Where the affine step collapses (< kCollapse of the way to the
+// boundary), the direction is recomputed from a damped factor of the Newton matrix (kDamping).
+// Why it is the default: on the lipschitz max-beta family (n = 6, p = 2) the primal method's
+// Newton steps grow with the rule count — its central path crawls as the gains approach their
+// bound κ_W (111 / 383 steps at r = 16 / 64, ~440 at r = 256 even with μ = 3–5) — while the
+// primal–dual one takes 18 / 22 / 29 / 29 / 45 / 54 iterations at r = 16 / 64 / 256 / 512 /
+// 2048 / 4096 (benchmark of 5a18561, synthetic family, κ_W = 10) for the same optimum, each
+// iteration costing about one structured assembly; r = 1024 took 61 there, on a rounding floor
+// of the dual residual (u·|B|·|dx| summed over the rules in the rows of P, with B ~ 1/μ on the
+// active blocks and dx large along the flat optimal face of P), 31 with the complementarity rule
+// and the damped direction (kCollapse), and r = 2048 / 4096 42 / 45.
+// The primal method stays available ("primal"): its m/t needs no dual residual, and it is the
+// fallback when the primal–dual run fails far from the tolerance.
+//
+// Phase 1 (B&V §11.4.1), with the chosen algorithm, finds a strictly feasible start: minimise s
+// subject to M_k(x) − sI ⪯ −εI, from x0 (settings.x0 or 0, pushed inside the bounds) and
+// s0 = max_k λ_max(M_k(x0)) + ε + max(1, 0.1|·|). It stops as soon as x is strictly feasible
+// with a margin relative to s: s < 0, or Z_k(x) ≻ s·I for every block (feasible_without_s). Its
+// optimum obeys
+// s* >= s − gap (m₁/t for primal; for primal–dual the gap Σ tr(X'Z) of an exactly dual-feasible
+// correction X' of X, Barrier::certified_gap — its gap estimate only decides when to compute it);
+// when that lower bound is > 0, or phase 1 has converged with s >= 0, no point has
+// margin ε: Infeasible, with s* in the message, and worst_lambda_max (>= s* − ε) at the
+// returned least-infeasible x.
+//
+// Structure. Block k touches a subset of v_k variables (P touches every rule block, W_i only
+// the blocks of rule i): its Newton-matrix contribution is a dense v_k × v_k matrix on that
+// subset, and the Newton matrix is the sparse union of these (an arrowhead: the shared P, γ are
+// a dense border, the per-rule W_i diagonal blocks). The pattern is fixed, so CHOLMOD analyses
+// it once per phase and factorises numerically at each Newton step; where there is such a dense
+// border, CHOLMOD factorises the rest and the border is eliminated by its small dense Schur
+// complement (CholmodSystem, "The dense border"). A block's contribution
+// costs O(v_k·nnz(F)·n_k) to form G_kj = Z_k⁻¹ F_kj (and X_k F_kj) and 2 v_k² n_k² for
+// [tr(G_ki G_kj)] (one GEMM) — never the O(v_k² n_k³) of forming Z⁻¹F_iZ⁻¹ — so the cost of a
+// Newton step is linear in the number of rules.
+//
+// Unboundedness: cᵀx below −1e12(1 + ‖c‖) or ‖x‖∞ above 1e15 along the iterates → Unbounded;
+// a variable no block sees, with c pushing it to an infinite bound, is reported up front.
+// Bilinear terms (the α·P of max-alpha) make the problem non-convex: the backend returns
+// NumericalError with the message "barrier backend: affine problems only; use ipopt for
+// max-alpha" rather than throwing, because the problem itself is valid input — it is the call
+// that cannot be served (STYLE.md: outcome of the call ≠ bad input).
+// iterations = Newton steps (primal) or primal–dual iterations, phase 1 included.
+
+#include "../backends.hpp"
+#include "path.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace tsobs::synth {
+namespace barrier {
+namespace {
+
+/// raw_status of the barrier backend.
+enum class BarrierCode : int {
+  Converged = 0,            ///< gap bound below tolerance
+  PhaseOneInfeasible = 1,   ///< phase-1 lower bound s* > 0
+  NoStrictInterior = 2,     ///< phase 1 converged with s* >= 0 (within tolerance of 0)
+  Unbounded = 3,            ///< cᵀx below −1e12(1 + ‖c‖) or a variable diverges
+  IterationLimit = 4,
+  TimeLimit = 5,
+  Stalled = 6,              ///< the line search found no decrease (rounding at large t)
+  FactorizationFailed = 7,  ///< Newton matrix not positive definite even when regularised
+  BilinearUnsupported = 8,
+  TrivialProblem = 9,       ///< no free variable: only a feasibility check was made
+};
+
+const char* code_name(BarrierCode c) {
+  switch (c) {
+    case BarrierCode::Converged: return "converged";
+    case BarrierCode::PhaseOneInfeasible: return "phase1_infeasible";
+    case BarrierCode::NoStrictInterior: return "no_strict_interior";
+    case BarrierCode::Unbounded: return "unbounded";
+    case BarrierCode::IterationLimit: return "iteration_limit";
+    case BarrierCode::TimeLimit: return "time_limit";
+    case BarrierCode::Stalled: return "line_search_stalled";
+    case BarrierCode::FactorizationFailed: return "factorization_failed";
+    case BarrierCode::BilinearUnsupported: return "bilinear_unsupported";
+    case BarrierCode::TrivialProblem: return "no_free_variables";
+  }
+  return "unknown";
+}
+
+/// Start point strictly inside the bounds: x0 where it is, else a step in from the violated
+/// bound (scaled to the bound's magnitude, at most half the interval).
+Vec interior_start(const Problem& pb, const Vec& x0) {
+  Vec x = x0.size() == pb.num_vars() ? x0 : Vec::Zero(pb.num_vars());
+  for (int j = 0; j < pb.num_vars(); ++j) {
+    const double l = pb.vars[j].lower;
+    const double u = pb.vars[j].upper;
+    if (l == u) {
+      x(j) = l;
+      continue;
+    }
+    const double half = 0.5 * (u - l);  // +inf when a bound is infinite
+    if (!(x(j) > l)) x(j) = l + std::min(std::max(1.0, 1e-3 * std::abs(l)), half);
+    if (!(x(j) < u)) x(j) = u - std::min(std::max(1.0, 1e-3 * std::abs(u)), half);
+  }
+  return x;
+}
+
+void set_status(SolveResult& r, SolveStatus s, BarrierCode code, std::string message) {
+  r.status = s;
+  r.raw_status = static_cast<int>(code);
+  r.raw_status_name = code_name(code);
+  r.message = std::move(message);
+}
+
+class BarrierBackend final : public Backend {
+ public:
+  std::string name() const override { return "barrier"; }
+
+  SolveResult solve(const Problem& problem, const SolverSettings& settings) override {
+    const auto start = Clock::now();
+    settings.validate();
+    problem.validate();
+    const int N = problem.num_vars();
+    if (settings.x0.size() != 0 && settings.x0.size() != N)
+      throw std::invalid_argument("x0 has " + std::to_string(settings.x0.size()) +
+                                  " entries, the problem has " + std::to_string(N) + " variables");
+    if (!settings.algorithm.empty() && settings.algorithm != "primal" && settings.algorithm != "primal-dual")
+      throw std::invalid_argument("algorithm '" + settings.algorithm +
+                                  "' is not a barrier algorithm (expected primal or primal-dual)");
+    const bool primal_dual = settings.algorithm != "primal";
+    bool fell_back = false;
+    // Primal–dual, finished by the primal method from its (strictly feasible) point when it
+    // stalls: the primal stopping rule needs no dual residual.
+    auto follow = [&](Barrier& bar, const IProblem& ip, Run& run,
+                      const std::function<bool(const Vec&)>& stop,
+                      const std::function<std::string(const Vec&, double)>& after, const char* phase) {
+      if (!primal_dual) return follow_path(bar, ip, run, stop, after, phase);
+      const Vec start = bar.x();
+      PathReport rep = follow_path_pd(bar, ip, run, stop, after, phase);
+      if (rep.outcome != PathOutcome::Stalled && rep.outcome != PathOutcome::Singular) return rep;
+      // A stall close to the tolerance is rounding at the end of the path (the dual residual
+      // stops falling once Z is ill-conditioned): keep the best point with its gap bound, a
+      // Feasible result. A stall far from it is a failure of the method: the primal method
+      // from the start point (its stopping rule needs no dual residual).
+      if (rep.gap <= std::sqrt(settings.tolerance) * std::max(1.0, std::abs(ip.c.dot(bar.x())))) return rep;
+      fell_back = true;
+      const std::string why = rep.detail;
+      if (!bar.set_point(start)) return rep;
+      rep = follow_path(bar, ip, run, stop, after, phase);
+      rep.detail = why + "; the primal method from the start point" + (rep.detail.empty() ? "" : ": " + rep.detail);
+      return rep;
+    };
+    SolveResult res;
+    res.backend = name();
+    auto finish = [&](SolveResult& r, const Vec& x) -> SolveResult {
+      r.x = x;
+      r.objective = problem.c.dot(x);
+      r.worst_lambda_max = worst_lambda_max(problem, x);
+      r.time_s = std::chrono::duration<double>(Clock::now() - start).count();
+      return r;
+    };
+
+    Vec x = interior_start(problem, settings.x0);
+    if (problem.has_bilinear()) {
+      set_status(res, SolveStatus::NumericalError, BarrierCode::BilinearUnsupported,
+                 "barrier backend: affine problems only; use ipopt for max-alpha");
+      return finish(res, x);
+    }
+
+    // Which variables the blocks see; a variable no block sees only matters through c.
+    std::vector<char> in_block(N, 0);
+    for (const Block& b : problem.blocks)
+      for (const Coef& cf : b.coefs)
+        if (cf.var >= 0) in_block[cf.var] = 1;
+    for (int j = 0; j < N; ++j) {
+      const Variable& v = problem.vars[j];
+      if (in_block[j] || v.lower == v.upper) continue;
+      const double cj = problem.c(j);
+      if ((cj > 0.0 && !std::isfinite(v.lower)) || (cj < 0.0 && !std::isfinite(v.upper))) {
+        set_status(res, SolveStatus::Unbounded, BarrierCode::Unbounded,
+                   "variable '" + v.name + "' is in no block, has c = " + fmt(cj) +
+                       " and no bound in its descent direction");
+        return finish(res, x);
+      }
+    }
+
+    Run run{settings, start};
+
+    // ---- phase 1 (only when x0 is not strictly feasible) ----
+    const double v0 = worst_lambda_max(problem, x) + problem.epsilon;
+    if (!(v0 < 0.0)) {
+      std::vector<int> to_int(N, -1);
+      int nv = 0;
+      for (int j = 0; j < N; ++j)
+        if (in_block[j] && problem.vars[j].lower != problem.vars[j].upper) to_int[j] = nv++;
+      Vec c1 = Vec::Zero(nv + 1);
+      c1(nv) = 1.0;
+      const IProblem ip1 = build_internal(problem, to_int, x, true, c1);
+      Barrier bar1(ip1);
+      Vec xi(nv + 1);
+      for (int j = 0; j < N; ++j)
+        if (to_int[j] >= 0) xi(to_int[j]) = x(j);
+      xi(nv) = v0 + std::max(1.0, 0.1 * std::abs(v0));
+      if (!bar1.set_point(xi)) {
+        set_status(res, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
+                   "phase 1: the shifted start point is not strictly feasible (rounding)");
+        return finish(res, x);
+      }
+      double s_lower = -kInf;
+      // Stop as soon as x itself is strictly feasible with a margin: s < 0 implies it, but s
+      // bounds the worst block's λ_max + ε from above, so x is often well inside while s > 0
+      // (s is only a slack; phase 2 starts from x).
+      auto stop = [&](const Vec& z) { return z(nv) < 0.0 || bar1.feasible_without_s(z(nv)); };
+      // s* >= s − gap when gap is a true bound. The primal–dual path calls this first with its
+      // gap estimate and, when that would make a claim, again with a certified gap; so only the
+      // call that returns a claim sets s_lower (no maximum over estimates).
+      auto infeasible = [&](const Vec& z, double gap) -> std::string {
+        const double s = z(nv);
+        const double lower = s - gap;
+        if (lower > 0.0) {
+          s_lower = lower;
+          return "phase 1: no point satisfies every block with margin ε; optimum s* in [" +
+                 fmt(s_lower) + ", " + fmt(s) + "] > 0 (s* = min over x of max_k λ_max(M_k) + ε)";
+        }
+        if (s >= 0.0 && gap <= settings.tolerance * std::max(1.0, std::abs(s))) {
+          s_lower = lower;
+          return "phase 1: converged to s* = " + fmt(s) + " (lower bound " + fmt(s_lower) +
+                 "): no strictly feasible point with margin ε";
+        }
+        return {};
+      };
+      const PathReport rep = follow(bar1, ip1, run, stop, infeasible, "phase 1");
+      for (int j = 0; j < N; ++j)
+        if (to_int[j] >= 0) x(j) = bar1.x()(to_int[j]);
+      res.iterations = run.iterations;
+      switch (rep.outcome) {
+        case PathOutcome::Stopped: break;
+        case PathOutcome::Infeasible:
+          set_status(res, SolveStatus::Infeasible,
+                     s_lower > 0.0 ? BarrierCode::PhaseOneInfeasible : BarrierCode::NoStrictInterior,
+                     rep.detail);
+          return finish(res, x);
+        case PathOutcome::Converged:  // gap closed with s >= 0 is handled by `infeasible`
+        case PathOutcome::Stalled:
+          set_status(res, SolveStatus::NumericalError, BarrierCode::Stalled,
+                     "phase 1 stopped without a feasible point (s = " + fmt(bar1.x()(nv)) +
+                         (rep.detail.empty() ? std::string(")") : "): " + rep.detail));
+          return finish(res, x);
+        case PathOutcome::Unbounded:
+          set_status(res, SolveStatus::NumericalError, BarrierCode::Unbounded,
+                     "phase 1 diverged (a variable grew beyond 1e15) with s = " + fmt(bar1.x()(nv)));
+          return finish(res, x);
+        case PathOutcome::IterationLimit:
+          set_status(res, SolveStatus::IterationLimit, BarrierCode::IterationLimit,
+                     "iteration limit in phase 1 (s = " + fmt(bar1.x()(nv)) + ")");
+          return finish(res, x);
+        case PathOutcome::TimeLimit:
+          set_status(res, SolveStatus::TimeLimit, BarrierCode::TimeLimit,
+                     "time limit in phase 1 (s = " + fmt(bar1.x()(nv)) + ")");
+          return finish(res, x);
+        case PathOutcome::Singular:
+          set_status(res, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
+                     "phase 1: " + rep.detail);
+          return finish(res, x);
+      }
+    }
+
+    // ---- phase 2 ----
+    std::vector<int> to_int(N, -1);
+    int nv = 0;
+    for (int j = 0; j < N; ++j) {
+      const Variable& v = problem.vars[j];
+      if (v.lower != v.upper && (in_block[j] || problem.c(j) != 0.0)) to_int[j] = nv++;
+    }
+    if (nv == 0) {
+      const bool ok = worst_lambda_max(problem, x) + problem.epsilon < 0.0;
+      set_status(res, ok ? SolveStatus::Optimal : SolveStatus::Infeasible, BarrierCode::TrivialProblem,
+                 ok ? "no free variable; every block holds" : "no free variable and a block fails");
+      return finish(res, x);
+    }
+    Vec c2(nv);
+    Vec xi(nv);
+    for (int j = 0; j < N; ++j)
+      if (to_int[j] >= 0) {
+        c2(to_int[j]) = problem.c(j);
+        xi(to_int[j]) = x(j);
+      }
+    const IProblem ip2 = build_internal(problem, to_int, x, false, c2);
+    Barrier bar2(ip2);
+    if (!bar2.set_point(xi)) {
+      set_status(res, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
+                 "the phase-1 point is not strictly feasible for phase 2 (rounding)");
+      return finish(res, x);
+    }
+    auto copy_back = [&]() {
+      for (int j = 0; j < N; ++j)
+        if (to_int[j] >= 0) x(j) = bar2.x()(to_int[j]);
+    };
+    if (c2.isZero(0.0)) {  // a feasibility problem: any strictly feasible point is optimal
+      set_status(res, SolveStatus::Optimal, BarrierCode::Converged, "feasible point found (c = 0)");
+      return finish(res, x);
+    }
+    fell_back = false;
+    const PathReport rep = follow(bar2, ip2, run, nullptr, nullptr, "phase 2");
+    copy_back();
+    res.iterations = run.iterations;
+    const std::string gap =
+        (primal_dual && !fell_back ? "duality-gap bound tr(XZ) + w·slack (+ residual term) = " : "duality-gap bound m/t = ") +
+        fmt(rep.gap);
+    switch (rep.outcome) {
+      case PathOutcome::Converged:
+        set_status(res, SolveStatus::Optimal, BarrierCode::Converged,
+                   primal_dual && !fell_back ? rep.converged_by
+                                             : gap + " <= tolerance·max(1, |cᵀx|)" + (fell_back ? " (" + rep.detail + ")" : ""));
+        break;
+      case PathOutcome::Unbounded:
+        set_status(res, SolveStatus::Unbounded, BarrierCode::Unbounded,
+                   "cᵀx = " + fmt(problem.c.dot(x)) + " or a variable diverged along the central path");
+        break;
+      case PathOutcome::IterationLimit:
+        set_status(res, SolveStatus::IterationLimit, BarrierCode::IterationLimit,
+                   "iteration limit (feasible point, " + gap + ")");
+        break;
+      case PathOutcome::TimeLimit:
+        set_status(res, SolveStatus::TimeLimit, BarrierCode::TimeLimit,
+                   "time limit (feasible point, " + gap + ")");
+        break;
+      case PathOutcome::Stalled:
+        set_status(res, SolveStatus::Feasible, BarrierCode::Stalled,
+                   rep.detail + "; feasible point, last " + gap);
+        break;
+      case PathOutcome::Singular:
+        set_status(res, SolveStatus::Feasible, BarrierCode::FactorizationFailed,
+                   rep.detail + "; feasible point, last " + gap);
+        break;
+      case PathOutcome::Stopped:
+      case PathOutcome::Infeasible:  // not produced without callbacks
+        set_status(res, SolveStatus::NumericalError, BarrierCode::Stalled, "unexpected path outcome");
+        break;
+    }
+    return finish(res, x);
+  }
+};
+
+}  // namespace
+}  // namespace barrier
+
+std::unique_ptr<Backend> make_barrier_backend() { return std::make_unique<barrier::BarrierBackend>(); }
+
+}  // namespace tsobs::synth

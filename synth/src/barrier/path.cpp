@@ -1,0 +1,323 @@
+#include "path.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace tsobs::synth::barrier {
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+namespace {
+
+/// Initial t (B&V §11.3.1): minimises ‖t c + ∇φ(x)‖ in the H⁻¹ norm, falling back to 1 (also
+/// when H is singular: the regularised H⁻¹ of a direction no block sees makes the ratio
+/// meaningless, e.g. the phase-1 line x + d·1, s + d of a block λI − A).
+double initial_t(Barrier& bar, const IProblem& ip, bool* factorised = nullptr) {
+  if (factorised) *factorised = false;
+  bar.derivatives(0.0);
+  if (!bar.factorize() || bar.regularized()) return 1.0;
+  if (factorised) *factorised = true;
+  const Vec hc = bar.solve(ip.c);
+  const Vec hg = bar.solve(bar.gradient());
+  const double den = ip.c.dot(hc);
+  const double t = -ip.c.dot(hg) / den;
+  if (!std::isfinite(t) || !(den > 0.0) || t <= 0.0) return 1.0;
+  return std::clamp(t, 1e-8, 1e8);
+}
+
+}  // namespace
+
+PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
+                       const std::function<bool(const Vec&)>& stop_after_step,
+                       const std::function<std::string(const Vec&, double gap)>& after_center,
+                       const char* phase, double t_max) {
+  PathReport rep;
+  double t = std::min(initial_t(bar, ip), t_max);
+  const double cnorm = ip.c.norm();
+  for (;;) {
+    double prev_lambda2 = kInf;
+    for (;;) {
+      if (run.iterations >= run.settings.max_iterations) {
+        rep.outcome = PathOutcome::IterationLimit;
+        return rep;
+      }
+      if (run.time_up()) {
+        rep.outcome = PathOutcome::TimeLimit;
+        return rep;
+      }
+      double lambda2 = 0.0;
+      double step = 0.0;
+      const StepOutcome so = bar.newton_step(t, lambda2, step);
+      if (run.settings.verbose)
+        std::fprintf(stderr, "barrier %s:   t = %.3e  lambda^2 = %.3e  step = %.3e\n", phase, t, lambda2, step);
+      if (so == StepOutcome::Centered) break;
+      if (so == StepOutcome::Singular) {
+        rep.outcome = PathOutcome::Singular;
+        rep.detail = "Newton step not computable (matrix singular or ill-conditioned) at t = " + fmt(t);
+        return rep;
+      }
+      if (so == StepOutcome::Stalled) {
+        rep.outcome = PathOutcome::Stalled;
+        rep.detail = "line search stalled at t = " + std::to_string(t) +
+                     ", Newton decrement² = " + std::to_string(lambda2);
+        return rep;
+      }
+      ++run.iterations;
+      const Vec& x = bar.x();
+      if (stop_after_step && stop_after_step(x)) {
+        rep.outcome = PathOutcome::Stopped;
+        return rep;
+      }
+      if (ip.c.dot(x) < -kUnbounded * (1.0 + cnorm) || x.lpNorm<Eigen::Infinity>() > kDiverged) {
+        rep.outcome = PathOutcome::Unbounded;
+        return rep;
+      }
+      if (lambda2 < kDecrementFloor && lambda2 >= 0.5 * prev_lambda2) break;  // rounding floor
+      prev_lambda2 = lambda2;
+    }
+    rep.t = t;
+    rep.gap = ip.barrier_parameter / t;
+    const double obj = ip.c.dot(bar.x());
+    if (run.settings.verbose)
+      std::fprintf(stderr, "barrier %s: t = %.3e  c'x = %.10e  gap bound = %.3e  newton steps = %d\n",
+                   phase, t, obj, rep.gap, run.iterations);
+    if (after_center) {
+      std::string msg = after_center(bar.x(), rep.gap);
+      if (!msg.empty()) {
+        rep.outcome = PathOutcome::Infeasible;
+        rep.detail = std::move(msg);
+        return rep;
+      }
+    }
+    if (rep.gap <= run.settings.tolerance * std::max(1.0, std::abs(obj))) {
+      rep.outcome = PathOutcome::Converged;
+      return rep;
+    }
+    t *= kMu;
+  }
+}
+
+PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
+                          const std::function<bool(const Vec&)>& stop_after_step,
+                          const std::function<std::string(const Vec&, double gap)>& after_center,
+                          const char* phase) {
+  PathReport rep;
+  bool factorised = false;
+  const double t0 = initial_t(bar, ip, &factorised);
+  bar.init_dual(1.0 / t0);
+  // The first iteration uses the factor initial_t left (reuse_barrier_matrix), unless a gap
+  // certificate (certified_gap) has factorised its own matrix since.
+  bool first = factorised;
+  const long initial_factor = bar.factor_generation();
+  const double m = ip.barrier_parameter;
+  const double cnorm = ip.c.norm();
+  constexpr double kTau = 0.95;  // fraction of the step to the boundary (SDPA uses 0.9–0.95)
+  constexpr int kStallIterations = 15;
+  constexpr int kCertifyAttempts = 3;  // each costs one assembly and factorisation
+  // The residual term counts one variable at full weight, a pessimistic estimate of
+  // rᵀ(x − x*): it may exceed the tolerance by this factor (measured with the earlier
+  // ‖r‖∞·‖x‖∞ term: the false optimum it guards against was 1e5 above it, the problem-set
+  // lipschitz problem stalled 30 above).
+  constexpr double kResidualSlack = 100.0;
+  double best_gap = kInf, best_res = kInf;
+  int since_best = 0, certify_attempts = 0;
+  double best_bound = kInf;
+  double prev_res_term = kInf;  // the residual term one iteration earlier
+  bool last_damped = false;     // the last step came from a damped factor (kCollapse)
+  Barrier::PdState best;
+  // On a stall or failure: back to the iterate with the smallest gap bound.
+  auto give_up = [&](PathOutcome outcome, std::string detail) {
+    if (std::isfinite(best_bound)) {
+      bar.pd_restore(best);
+      rep.gap = best_bound;
+    }
+    rep.outcome = outcome;
+    rep.detail = std::move(detail);
+    return rep;
+  };
+  for (;;) {
+    const double gap = bar.complementarity();
+    const Vec r = bar.dual_residual();
+    const double bound = gap + residual_term(r, bar.x());
+    const double obj = ip.c.dot(bar.x());
+    rep.gap = bound;
+    rep.t = m / gap;
+    if (run.settings.verbose)
+      std::fprintf(stderr, "barrier %s (primal-dual): c'x = %.10e  gap = %.3e  |r|_inf = %.3e  bound = %.3e  steps = %d\n",
+                   phase, obj, gap, r.lpNorm<Eigen::Infinity>(), bound, run.iterations);
+    if (after_center) {
+      // A claim from the gap (phase 1: "no strictly feasible point") needs a true bound, and
+      // `bound` is one only when r = 0: its residual term assumes x* near x, which fails far from
+      // the optimum. Measured: a least-norm gain problem, feasible with ‖W‖ ~ 1e3, was declared
+      // infeasible after one iteration from x = 0 (s − bound = 22.9 > 0). So a claim is made
+      // only if it survives the gap of an exactly dual-feasible correction (certified_gap).
+      std::string msg = after_center(bar.x(), bound);
+      if (!msg.empty()) {
+        const double cert = bar.certified_gap();
+        if (run.settings.verbose)
+          std::fprintf(stderr, "barrier %s (primal-dual):   claim from the gap estimate; certified gap = %.3e\n", phase, cert);
+        msg = std::isfinite(cert) ? after_center(bar.x(), cert) : std::string();
+      }
+      if (!msg.empty()) {
+        rep.outcome = PathOutcome::Infeasible;
+        rep.detail = std::move(msg);
+        return rep;
+      }
+    }
+    const double target = run.settings.tolerance * std::max(1.0, std::abs(obj));
+    // Converged once the bound is within the residual allowance and the complementarity is no
+    // longer what limits it: below the tolerance, or below the residual term (bound − gap) once
+    // that term has stopped falling (it is at least half what it was one iteration earlier: at
+    // the rounding floor of r it does not fall with the gap, so further iterations cannot lower
+    // the bound below it). Measured at r = 1024 (synthetic): bound 5.5e-7 after 45 iterations,
+    // against 9.3e-7 after 61 when the complementarity alone had to reach 1e-8. The residual
+    // branch is not taken in phase 1 (stop_after_step: there "converged" means no feasible point
+    // was reached) nor right after a damped step (kCollapse), whose residual δ·dx is spread over
+    // many variables, where the max-based residual term underestimates its effect.
+    const double res_term = bound - gap;
+    const bool residual_floor = !stop_after_step && !last_damped && res_term >= 0.5 * prev_res_term;
+    prev_res_term = res_term;
+    if (bound <= kResidualSlack * target && (gap <= target || (residual_floor && gap <= res_term))) {
+      rep.outcome = PathOutcome::Converged;
+      rep.converged_by = "gap tr(XZ) + w·slack = " + fmt(gap) +
+                         (gap <= target ? " <= tolerance·max(1, |cᵀx|)" : " <= the dual-residual term") +
+                         "; with that term the duality-gap estimate is " + fmt(bound) +
+                         " <= 100·tolerance·max(1, |cᵀx|)";
+      return rep;
+    }
+    if (bound < best_bound) {
+      best_bound = bound;
+      bar.save_pd_state(best);
+    }
+    if (gap <= target && bound > kResidualSlack * target && certify_attempts++ < kCertifyAttempts) {
+      // The complementarity is there, the residual term is not: try the exact dual correction.
+      const double cert = bar.certified_gap();
+      if (run.settings.verbose)
+        std::fprintf(stderr, "barrier %s (primal-dual):   certified gap after the dual correction = %.3e\n", phase, cert);
+      if (cert <= target) {
+        rep.gap = cert;
+        rep.outcome = PathOutcome::Converged;
+        rep.converged_by = "duality-gap bound of an exactly dual-feasible correction = " + fmt(cert) +
+                           " <= tolerance·max(1, |cᵀx|)";
+        return rep;
+      }
+    }
+    const double res = r.lpNorm<Eigen::Infinity>();
+    if (gap < 0.9 * best_gap || res < 0.9 * best_res) {  // progress in either
+      best_gap = std::min(best_gap, gap);
+      best_res = std::min(best_res, res);
+      since_best = 0;
+    } else if (++since_best >= kStallIterations) {
+      return give_up(PathOutcome::Stalled, "primal-dual made no progress in " + std::to_string(kStallIterations) +
+                                               " iterations; best gap bound " + fmt(best_bound));
+    }
+    if (run.iterations >= run.settings.max_iterations) {
+      rep.outcome = PathOutcome::IterationLimit;
+      return rep;
+    }
+    if (run.time_up()) {
+      rep.outcome = PathOutcome::TimeLimit;
+      return rep;
+    }
+    const double mu = gap / m;
+    bool matrix_ok = true;
+    if (first && bar.factor_generation() == initial_factor)
+      bar.reuse_barrier_matrix(1.0 / t0);
+    else
+      matrix_ok = bar.pd_matrix();
+    first = false;
+    if (!matrix_ok || !bar.pd_direction(0.0, false))
+      return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
+    double ap = 0.0, ad = 0.0;
+    bar.max_steps(ap, ad, 1.0 / kTau);
+    if (std::min(ap, ad) < kCollapse && gap <= std::sqrt(run.settings.tolerance) * std::max(1.0, std::abs(obj))) {
+      // Step collapse near the end of the path (see kCollapse): the affine direction of the
+      // damped factor, if it goes further; the corrector then solves with the same factor.
+      const double ap0 = ap, ad0 = ad;
+      bar.keep_direction();
+      bool better = false;
+      if (bar.damp_factor() && bar.pd_direction(0.0, false)) {
+        bar.max_steps(ap, ad, 1.0 / kTau);
+        // Kept only if it goes further and the dual residual it leaves (B dx − rhs, weighted as
+        // in the gap estimate) is within what the stopping rule accepts: measured on the
+        // unit-test lipschitz family at r = 256 (κ_W = 1e4, gains near 1e4), damped directions
+        // with 1.5e-5 there (1500·target) took the run from optimal in 43 iterations to a stall
+        // at a gap estimate of 1.3e-5; on the synthetic r = 1024 row they leave 9.5e-7 (70·target).
+        const double e = bar.direction_residual_term();
+        if (run.settings.verbose)
+          std::fprintf(stderr, "barrier %s (primal-dual):   damped affine direction: steps %.3e %.3e (plain %.3e %.3e), residual term %.3e\n",
+                       phase, ap, ad, ap0, ad0, e);
+        better = std::min(ap, ad) > std::min(ap0, ad0) && e <= kResidualSlack * target;
+      }
+      if (!better) {  // the plain direction, and its factor for the corrector (damp_factor
+                      // replaced it, also when its own factorisation failed)
+        if (!bar.undamp_factor())
+          return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
+        bar.restore_direction();
+        ap = ap0;
+        ad = ad0;
+      }
+    }
+    const double ap_aff = ap, ad_aff = ad;
+    const double mu_aff = bar.complementarity_after(std::min(1.0, ap), std::min(1.0, ad)) / m;
+    const double sigma = std::clamp(std::pow(std::max(mu_aff, 0.0) / mu, 3.0), 0.0, 1.0);
+    bar.store_affine();
+    if (!bar.pd_direction(sigma * mu, true))
+      return give_up(PathOutcome::Singular, "primal-dual corrector not finite; best gap bound " + fmt(best_bound));
+    bar.max_steps(ap, ad, 1.0 / kTau);
+    // Safeguard of the corrector (Mehrotra 1992 §7; Gondzio 1996; SDPT3 does the same): the
+    // second-order term is a guess from the affine direction, and far from the central path it can
+    // point almost straight out of the cone. On the lipschitz family at r = 256 that gave
+    // corrector steps of 1e-8–1e-4 against affine steps of 1e-3–1e-1, for 70 iterations at a
+    // nearly constant gap. When the corrected step is less than half the affine one, the plain
+    // centred direction (same σμ, no second-order term) is taken instead if it goes further.
+    if (std::min(ap, ad) < 0.5 * std::min({1.0, ap_aff, ad_aff})) {
+      const double ap_c = ap, ad_c = ad;
+      bar.keep_direction();
+      if (bar.pd_direction(sigma * mu, false)) {
+        bar.max_steps(ap, ad, 1.0 / kTau);
+        if (!(std::min(ap, ad) > std::min(ap_c, ad_c))) {
+          bar.restore_direction();
+          ap = ap_c;
+          ad = ad_c;
+        }
+      } else {
+        bar.restore_direction();
+        ap = ap_c;
+        ad = ad_c;
+      }
+    }
+    ap = std::min({1.0, kTau * ap, bar.max_primal_move()});
+    ad = std::min(1.0, kTau * ad);
+    if (run.settings.verbose) {
+      double clo = 0.0, chi = 0.0;
+      int cw = -1;
+      bar.centrality(mu, clo, chi, cw);
+      std::fprintf(stderr, "barrier %s (primal-dual):   sigma = %.2e  step primal = %.3e  dual = %.3e  aff %.3e %.3e  xz/mu in [%.2e, %.2e] worst block %d (size %d) reg %d damped %d\n", phase,
+                   sigma, ap, ad, ap_aff, ad_aff, clo, chi, cw, cw >= 0 ? ip.blocks[cw].size : 0, int(bar.regularized()),
+                   int(bar.damped()));
+    }
+    last_damped = bar.damped();
+    if (!(ap > kMinStep) || !bar.pd_update(ap, ad))
+      return give_up(PathOutcome::Stalled, "primal-dual step vanished; best gap bound " + fmt(best_bound));
+    ++run.iterations;
+    const Vec& x = bar.x();
+    if (stop_after_step && stop_after_step(x)) {
+      rep.outcome = PathOutcome::Stopped;
+      return rep;
+    }
+    if (ip.c.dot(x) < -kUnbounded * (1.0 + cnorm) || x.lpNorm<Eigen::Infinity>() > kDiverged) {
+      rep.outcome = PathOutcome::Unbounded;
+      return rep;
+    }
+  }
+}
+
+}  // namespace tsobs::synth::barrier

@@ -1,0 +1,79 @@
+#pragma once
+// The barrier's path-following loops (docs/design.md §4): the primal log-barrier method and the
+// primal–dual method, on one internal problem from a strictly feasible point.
+
+#include "workspace.hpp"
+#include "tsobs/synth/backend.hpp"
+
+#include <chrono>
+#include <functional>
+#include <string>
+
+namespace tsobs::synth::barrier {
+
+using Clock = std::chrono::steady_clock;
+
+/// The limits of a solve and its iteration count, shared by its phases.
+struct Run {
+  const SolverSettings& settings;
+  Clock::time_point start;
+  int iterations = 0;
+  bool time_up() const {
+    return std::chrono::duration<double>(Clock::now() - start).count() > settings.time_limit_s;
+  }
+};
+
+enum class PathOutcome { Converged, Stopped, Unbounded, IterationLimit, TimeLimit, Stalled, Singular, Infeasible };
+
+struct PathReport {
+  PathOutcome outcome = PathOutcome::Converged;
+  double t = 0.0;
+  double gap = kInf;    ///< m/t at the last completed centring (primal–dual: the gap estimate, a bound when r = 0)
+  std::string converged_by;  ///< primal–dual Converged: which test passed, with its numbers
+  std::string detail;
+};
+
+/// v with 6 significant digits (the messages' numbers).
+std::string fmt(double v);
+
+/// The path-following loop on one internal problem from a strictly feasible point.
+/// `stop_after_step` ends the run early (phase 1: x strictly feasible); `after_center` may declare
+/// infeasibility (phase 1: the lower bound s − m/t > 0) by returning a message.
+PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
+                       const std::function<bool(const Vec&)>& stop_after_step,
+                       const std::function<std::string(const Vec&, double gap)>& after_center,
+                       const char* phase, double t_max = kInf);
+
+/// Primal–dual path following (HKM direction with Mehrotra's predictor–corrector; Helmberg,
+/// Rendl, Vanderbei & Wolkowicz 1996, Kojima et al. 1997, Monteiro 1997 — what SDPA does) on the
+/// same structured Newton matrix: B_ij = Σ_k tr(F_ki X_k F_kj Z_k⁻¹) is the barrier Hessian with
+/// the dual iterate X_k in place of Z_k⁻¹/t, so sparsity, CHOLMOD and per-block cost are the
+/// same. The primal iterate stays strictly feasible (step to a fraction τ of the boundary).
+///
+/// Gap estimate. With the dual residual r = c + Σ tr(F X) − w_l + w_u, for any feasible x*
+///   cᵀx − p* <= Σ tr(X Z) + Σ w·slack + rᵀ(x − x*).
+/// The run uses  bound = Σ tr(XZ) + Σ w·slack + max_j |r_j|·max(1, |x_j|) (residual_term), a
+/// bound when r = 0 and an estimate otherwise: the residual term counts one variable at full
+/// weight, each residual paired with its own variable (a sum over all of them would ask for
+/// residuals below the rounding of r itself). Until 2026-12 it was ‖r‖∞·max(1, ‖x‖∞), which
+/// pairs the residual of a size-1 variable with a gain near its bound 1e4: on the fjrm-z2 row
+/// that put the stop on a knife edge (bound 1.48e-5 against the limit 1.76e-5 with the residual
+/// at its rounding floor 1.5e-9), and a change of rounding (another kernel, -march=native) turned
+/// 20 iterations into a 42-iteration stall at the same objective. It stops when
+/// bound <= 100·tolerance·s, s = max(1, |cᵀx|), and the gap Σ tr(XZ) + Σ w·slack is at most
+/// max(tolerance·s, bound − gap): once the gap is below the residual term, which at the
+/// residual's rounding floor does not fall with it, more iterations cannot lower the bound (that
+/// second branch only in phase 2, with the term at least half its previous value and the last step
+/// not damped). When
+/// only the residual term is too large it first tries an exact dual correction
+/// (Barrier::certified_gap). A plain relative residual test is not enough: with P or the gains
+/// near 1e4 a residual of 1e-8 moved the claimed optimum by 6e-6 relative on a reduced
+/// lipschitz problem (residual term 5e-3: rejected here).
+/// The run reports Stalled when neither the gap nor ‖r‖∞ has dropped by 10 % in 15
+/// iterations, or the steps vanish; the backend then finishes with the primal method.
+PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
+                          const std::function<bool(const Vec&)>& stop_after_step,
+                          const std::function<std::string(const Vec&, double gap)>& after_center,
+                          const char* phase);
+
+}  // namespace tsobs::synth::barrier
