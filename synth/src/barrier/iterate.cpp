@@ -95,15 +95,9 @@ void Barrier::centrality(double mu, double& lo, double& hi, int& worst) const {
 }
 
 void Barrier::exchange_direction(Direction& d) {
-  d.dX.resize(work_.size());
-  d.dZ.resize(work_.size());
-  for (std::size_t k = 0; k < work_.size(); ++k) {
-    d.dX[k].swap(work_[k].dX);
-    d.dZ[k].swap(work_[k].dZ);
-  }
-  d.dx.swap(dx_);
-  d.dwl.swap(dwl_);
-  d.dwu.swap(dwu_);
+  d.dX.resize(dir_.dX.size());
+  d.dZ.resize(dir_.dZ.size());
+  dir_.swap(d);
 }
 
 bool Barrier::refresh_block(std::size_t k) {

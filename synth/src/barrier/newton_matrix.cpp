@@ -53,7 +53,9 @@ Barrier::Barrier(const IProblem& ip) : ip_(ip), sys_(ip.nv, hessian_pattern(ip))
   for (int a = 0; a < max_vars; ++a) identity_cols_.push_back(a);
   for (int j = 0; j < ip.nv; ++j) all_vars_.push_back(j);
   for (std::size_t k = 0; k < ip.blocks.size(); ++k) all_blocks_.push_back(static_cast<int>(k));
-  dx_ = Vec::Zero(ip.nv);
+  dir_.dx = Vec::Zero(ip.nv);
+  dir_.dX.resize(ip.blocks.size());
+  dir_.dZ.resize(ip.blocks.size());
 }
 
 void Barrier::derivatives(double t) {

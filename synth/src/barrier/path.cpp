@@ -132,6 +132,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
   double prev_res_term = kInf;  // the residual term one iteration earlier
   bool last_damped = false;     // the last step came from a damped factor (kCollapse)
   Barrier::PdState best;
+  Direction affine;  // the predictor direction of the iteration, which the corrector reads
+  Direction kept;    // a direction set aside while another is tried
   // On a stall or failure: back to the iterate with the smallest gap bound.
   auto give_up = [&](PathOutcome outcome, std::string detail) {
     if (std::isfinite(best_bound)) {
@@ -233,7 +235,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
     else
       matrix_ok = bar.pd_matrix();
     first = false;
-    if (!matrix_ok || !bar.pd_direction(0.0, false))
+    if (!matrix_ok || !bar.pd_direction(0.0, nullptr))
       return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
     double ap = 0.0, ad = 0.0;
     bar.max_steps(ap, ad, 1.0 / kTau);
@@ -241,9 +243,9 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       // Step collapse near the end of the path (see kCollapse): the affine direction of the
       // damped factor, if it goes further; the corrector then solves with the same factor.
       const double ap0 = ap, ad0 = ad;
-      bar.keep_direction();
+      bar.exchange_direction(kept);
       bool better = false;
-      if (bar.damp_factor() && bar.pd_direction(0.0, false)) {
+      if (bar.damp_factor() && bar.pd_direction(0.0, nullptr)) {
         bar.max_steps(ap, ad, 1.0 / kTau);
         // Kept only if it goes further and the dual residual it leaves (B dx − rhs, weighted as
         // in the gap estimate) is within what the stopping rule accepts: measured on the
@@ -260,7 +262,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
                       // replaced it, also when its own factorisation failed)
         if (!bar.undamp_factor())
           return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
-        bar.restore_direction();
+        bar.exchange_direction(kept);
         ap = ap0;
         ad = ad0;
       }
@@ -268,8 +270,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
     const double ap_aff = ap, ad_aff = ad;
     const double mu_aff = bar.complementarity_after(std::min(1.0, ap), std::min(1.0, ad)) / m;
     const double sigma = std::clamp(std::pow(std::max(mu_aff, 0.0) / mu, 3.0), 0.0, 1.0);
-    bar.store_affine();
-    if (!bar.pd_direction(sigma * mu, true))
+    bar.exchange_direction(affine);
+    if (!bar.pd_direction(sigma * mu, &affine))
       return give_up(PathOutcome::Singular, "primal-dual corrector not finite; best gap bound " + fmt(best_bound));
     bar.max_steps(ap, ad, 1.0 / kTau);
     // Safeguard of the corrector (Mehrotra 1992 §7; Gondzio 1996; SDPT3 does the same): the
@@ -280,16 +282,16 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
     // centred direction (same σμ, no second-order term) is taken instead if it goes further.
     if (std::min(ap, ad) < 0.5 * std::min({1.0, ap_aff, ad_aff})) {
       const double ap_c = ap, ad_c = ad;
-      bar.keep_direction();
-      if (bar.pd_direction(sigma * mu, false)) {
+      bar.exchange_direction(kept);
+      if (bar.pd_direction(sigma * mu, nullptr)) {
         bar.max_steps(ap, ad, 1.0 / kTau);
         if (!(std::min(ap, ad) > std::min(ap_c, ad_c))) {
-          bar.restore_direction();
+          bar.exchange_direction(kept);
           ap = ap_c;
           ad = ad_c;
         }
       } else {
-        bar.restore_direction();
+        bar.exchange_direction(kept);
         ap = ap_c;
         ad = ad_c;
       }

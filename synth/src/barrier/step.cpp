@@ -14,7 +14,7 @@ double residual_term(const Vec& r, const Vec& x) {
 }
 
 double Barrier::direction_residual_term() {
-  const Vec e = matrix_scale_ * sys_.multiply(dx_) - rhs_;
+  const Vec e = matrix_scale_ * sys_.multiply(dir_.dx) - rhs_;
   return residual_term(e, x_);
 }
 
@@ -22,21 +22,21 @@ StepOutcome Barrier::newton_step(double t, double& lambda2, double& step) {
   step = 0.0;
   derivatives(t);
   if (!factorize()) return StepOutcome::Singular;
-  dx_ = -solve(g_);
-  if (!dx_.allFinite()) {
-    dx_.setZero();
+  dir_.dx = -solve(g_);
+  if (!dir_.dx.allFinite()) {
+    dir_.dx.setZero();
     return StepOutcome::Singular;
   }
-  lambda2 = -g_.dot(dx_);
+  lambda2 = -g_.dot(dir_.dx);
   // λ² = gᵀH⁻¹g >= 0; a clearly negative value means the solve lost all accuracy (H too
   // ill-conditioned), which must not pass for a centred point.
   if (lambda2 < -kNewtonTol || !std::isfinite(lambda2)) {
-    dx_.setZero();
+    dir_.dx.setZero();
     return StepOutcome::Singular;
   }
   StepOutcome out = StepOutcome::Centered;
   if (lambda2 / 2.0 > kNewtonTol) out = line_search(t, lambda2, all_vars_, all_blocks_, step);
-  dx_.setZero();
+  dir_.dx.setZero();
   return out;
 }
 
@@ -59,75 +59,75 @@ Vec Barrier::dual_residual() const {
   return r;
 }
 
-bool Barrier::pd_direction(double sigma_mu, bool corrector) {
+bool Barrier::pd_direction(double sigma_mu, const Direction* affine) {
   Vec rhs = -ip_.c - sigma_mu * p_;
-  if (corrector) {
+  if (affine) {
     for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
       const IBlock& b = ip_.blocks[k];
       BlockWork& w = work_[k];
       // dX_a dZ_a Z⁻¹, kept in C for the dX below (computed once per iteration).
-      w.T.noalias() = affine_.dX[k] * affine_.dZ[k];
+      w.T.noalias() = affine->dX[k] * affine->dZ[k];
       w.C.noalias() = w.T * w.S;
       for (std::size_t a = 0; a < b.vars.size(); ++a) rhs(b.vars[a]) += trace_product(b.F[a], w.C);
     }
     for (int j = 0; j < ip_.nv; ++j) {
-      if (std::isfinite(ip_.lower(j))) rhs(j) -= affine_.dwl(j) * affine_.dx(j) / (x_(j) - ip_.lower(j));
-      if (std::isfinite(ip_.upper(j))) rhs(j) -= affine_.dwu(j) * affine_.dx(j) / (ip_.upper(j) - x_(j));
+      if (std::isfinite(ip_.lower(j))) rhs(j) -= affine->dwl(j) * affine->dx(j) / (x_(j) - ip_.lower(j));
+      if (std::isfinite(ip_.upper(j))) rhs(j) -= affine->dwu(j) * affine->dx(j) / (ip_.upper(j) - x_(j));
     }
   }
-  dx_ = solve(rhs);
-  if (matrix_scale_ != 1.0) dx_ /= matrix_scale_;  // reuse_barrier_matrix: the factor is of B/μ0
+  dir_.dx = solve(rhs);
+  if (matrix_scale_ != 1.0) dir_.dx /= matrix_scale_;  // reuse_barrier_matrix: the factor is of B/μ0
   rhs_ = std::move(rhs);
-  if (!dx_.allFinite()) return false;
-  return direction_from_dx(sigma_mu, corrector);
+  if (!dir_.dx.allFinite()) return false;
+  return direction_from_dx(sigma_mu, affine);
 }
 
-bool Barrier::direction_from_dx(double sigma_mu, bool corrector) {
+bool Barrier::direction_from_dx(double sigma_mu, const Direction* affine) {
   bool finite = true;
   for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
     const IBlock& b = ip_.blocks[k];
     BlockWork& w = work_[k];
-    w.dZ.setZero(b.size, b.size);
+    dir_.dZ[k].setZero(b.size, b.size);
     for (std::size_t a = 0; a < b.vars.size(); ++a) {
-      const double d = dx_(b.vars[a]);
+      const double d = dir_.dx(b.vars[a]);
       if (d == 0.0) continue;
       for (const Entry& e : b.F[a]) {
-        w.dZ(e.row, e.col) -= d * e.value;
-        if (e.row != e.col) w.dZ(e.col, e.row) -= d * e.value;
+        dir_.dZ[k](e.row, e.col) -= d * e.value;
+        if (e.row != e.col) dir_.dZ[k](e.col, e.row) -= d * e.value;
       }
     }
     if (w.gram) {
       // X dZ Z⁻¹ = R (L⁻¹ dZ R)ᵀ L⁻¹, from the factors B was formed with: B dx = rhs is then
       // the dual feasibility Σ tr(F dX) = −r up to rounding relative to those factors (with
       // X·dZ·Z⁻¹ formed as products the two disagreed by the u/μ of gram_kernel).
-      w.T.noalias() = w.dZ * w.R;
+      w.T.noalias() = dir_.dZ[k] * w.R;
       w.C2.noalias() = w.Li * w.T;
       w.T.noalias() = w.R * w.C2.transpose();
-      w.dX.noalias() = w.T * w.Li;
+      dir_.dX[k].noalias() = w.T * w.Li;
     } else {
-      w.T.noalias() = w.X * w.dZ;
-      w.dX.noalias() = w.T * w.S;
+      w.T.noalias() = w.X * dir_.dZ[k];
+      dir_.dX[k].noalias() = w.T * w.S;
     }
-    if (corrector) w.dX += w.C;
-    w.T = 0.5 * (w.dX + w.dX.transpose());  // sym(·) into T: dX must not alias its transpose
-    w.dX = sigma_mu * w.S - w.X - w.T;
-    finite = finite && w.dX.allFinite();
+    if (affine) dir_.dX[k] += w.C;
+    w.T = 0.5 * (dir_.dX[k] + dir_.dX[k].transpose());  // sym(·) into T: dX must not alias its transpose
+    dir_.dX[k] = sigma_mu * w.S - w.X - w.T;
+    finite = finite && dir_.dX[k].allFinite();
   }
-  dwl_ = Vec::Zero(ip_.nv);
-  dwu_ = Vec::Zero(ip_.nv);
+  dir_.dwl = Vec::Zero(ip_.nv);
+  dir_.dwu = Vec::Zero(ip_.nv);
   for (int j = 0; j < ip_.nv; ++j) {
     if (std::isfinite(ip_.lower(j))) {
       const double z = x_(j) - ip_.lower(j);
-      const double dz = dx_(j);
-      dwl_(j) = sigma_mu / z - wl_(j) - wl_(j) * dz / z - (corrector ? affine_.dwl(j) * affine_.dx(j) / z : 0.0);
+      const double dz = dir_.dx(j);
+      dir_.dwl(j) = sigma_mu / z - wl_(j) - wl_(j) * dz / z - (affine ? affine->dwl(j) * affine->dx(j) / z : 0.0);
     }
     if (std::isfinite(ip_.upper(j))) {
       const double z = ip_.upper(j) - x_(j);
-      const double dz = -dx_(j);
-      dwu_(j) = sigma_mu / z - wu_(j) - wu_(j) * dz / z - (corrector ? -affine_.dwu(j) * affine_.dx(j) / z : 0.0);
+      const double dz = -dir_.dx(j);
+      dir_.dwu(j) = sigma_mu / z - wu_(j) - wu_(j) * dz / z - (affine ? -affine->dwu(j) * affine->dx(j) / z : 0.0);
     }
   }
-  return finite && dwl_.allFinite() && dwu_.allFinite();
+  return finite && dir_.dwl.allFinite() && dir_.dwu.allFinite();
 }
 
 double Barrier::certified_gap() {
@@ -194,12 +194,12 @@ void Barrier::max_steps(double& ap, double& ad, double cap) {
   // The bounds first: they are cheap, and every cap they lower saves block tests.
   for (int j = 0; j < ip_.nv; ++j) {
     if (std::isfinite(ip_.lower(j))) {
-      if (dx_(j) < 0.0) ap = std::min(ap, (x_(j) - ip_.lower(j)) / -dx_(j));
-      if (dwl_(j) < 0.0) ad = std::min(ad, wl_(j) / -dwl_(j));
+      if (dir_.dx(j) < 0.0) ap = std::min(ap, (x_(j) - ip_.lower(j)) / -dir_.dx(j));
+      if (dir_.dwl(j) < 0.0) ad = std::min(ad, wl_(j) / -dir_.dwl(j));
     }
     if (std::isfinite(ip_.upper(j))) {
-      if (dx_(j) > 0.0) ap = std::min(ap, (ip_.upper(j) - x_(j)) / dx_(j));
-      if (dwu_(j) < 0.0) ad = std::min(ad, wu_(j) / -dwu_(j));
+      if (dir_.dx(j) > 0.0) ap = std::min(ap, (ip_.upper(j) - x_(j)) / dir_.dx(j));
+      if (dir_.dwu(j) < 0.0) ad = std::min(ad, wu_(j) / -dir_.dwu(j));
     }
   }
   // Blocks in the order of the steps they limited in the previous call, smallest first: the
@@ -210,11 +210,11 @@ void Barrier::max_steps(double& ap, double& ad, double cap) {
   order_by_last_step(primal_order_, primal_last_);
   for (int k : primal_order_) {
     BlockWork& w = work_[k];
-    w.T = w.Z + ap * w.dZ;  // lower triangles are what LLT reads
+    w.T = w.Z + ap * dir_.dZ[k];  // lower triangles are what LLT reads
     trial_llt_.compute(w.T);
     primal_last_[k] = kInf;
     if (trial_llt_.info() != Eigen::Success) {
-      primal_last_[k] = max_step(w.llt, w.dZ);
+      primal_last_[k] = max_step(w.llt, dir_.dZ[k]);
       ap = std::min(ap, primal_last_[k]);
     }
   }
@@ -222,12 +222,12 @@ void Barrier::max_steps(double& ap, double& ad, double cap) {
   for (int k : dual_order_) {
     if (!(ad > 0.0)) break;
     BlockWork& w = work_[k];
-    w.T = w.X + ad * w.dX;
+    w.T = w.X + ad * dir_.dX[k];
     trial_llt_.compute(w.T);
     dual_last_[k] = kInf;
     if (trial_llt_.info() != Eigen::Success) {
       xllt_.compute(w.X);
-      dual_last_[k] = xllt_.info() != Eigen::Success ? 0.0 : max_step(xllt_, w.dX);
+      dual_last_[k] = xllt_.info() != Eigen::Success ? 0.0 : max_step(xllt_, dir_.dX[k]);
       ad = std::min(ad, dual_last_[k]);
     }
   }
@@ -235,14 +235,15 @@ void Barrier::max_steps(double& ap, double& ad, double cap) {
 
 double Barrier::complementarity_after(double ap, double ad) const {
   double g = 0.0;
-  for (const BlockWork& w : work_) {
+  for (std::size_t k = 0; k < work_.size(); ++k) {
+    const BlockWork& w = work_[k];
     // tr((X + ad dX)(Z + ap dZ)) expanded, without forming either sum.
-    g += trace_lower(w.X, w.Z) + ad * trace_lower(w.dX, w.Z) + ap * (w.X.cwiseProduct(w.dZ)).sum() +
-         ap * ad * (w.dX.cwiseProduct(w.dZ)).sum();
+    g += trace_lower(w.X, w.Z) + ad * trace_lower(dir_.dX[k], w.Z) + ap * (w.X.cwiseProduct(dir_.dZ[k])).sum() +
+         ap * ad * (dir_.dX[k].cwiseProduct(dir_.dZ[k])).sum();
   }
   for (int j = 0; j < ip_.nv; ++j) {
-    if (std::isfinite(ip_.lower(j))) g += (wl_(j) + ad * dwl_(j)) * (x_(j) - ip_.lower(j) + ap * dx_(j));
-    if (std::isfinite(ip_.upper(j))) g += (wu_(j) + ad * dwu_(j)) * (ip_.upper(j) - x_(j) - ap * dx_(j));
+    if (std::isfinite(ip_.lower(j))) g += (wl_(j) + ad * dir_.dwl(j)) * (x_(j) - ip_.lower(j) + ap * dir_.dx(j));
+    if (std::isfinite(ip_.upper(j))) g += (wu_(j) + ad * dir_.dwu(j)) * (ip_.upper(j) - x_(j) - ap * dir_.dx(j));
   }
   return g;
 }
@@ -250,7 +251,7 @@ double Barrier::complementarity_after(double ap, double ad) const {
 bool Barrier::pd_update(double ap, double ad) {
   const Vec x0 = x_;
   for (int attempt = 0; attempt < 20; ++attempt) {
-    x_ = x0 + ap * dx_;
+    x_ = x0 + ap * dir_.dx;
     bool ok = true;
     for (int j = 0; j < ip_.nv && ok; ++j) ok = x_(j) > ip_.lower(j) && x_(j) < ip_.upper(j);
     for (std::size_t k = 0; k < ip_.blocks.size() && ok; ++k) ok = refresh_block(k);
@@ -262,13 +263,14 @@ bool Barrier::pd_update(double ap, double ad) {
     }
     ap *= 0.5;
   }
-  for (BlockWork& w : work_) {
-    w.X += ad * w.dX;
+  for (std::size_t k = 0; k < work_.size(); ++k) {
+    BlockWork& w = work_[k];
+    w.X += ad * dir_.dX[k];
     w.T = 0.5 * (w.X + w.X.transpose());  // (no aliasing of X with its transpose)
     w.X = w.T;
   }
-  wl_ += ad * dwl_;
-  wu_ += ad * dwu_;
+  wl_ += ad * dir_.dwl;
+  wu_ += ad * dir_.dwu;
   return true;
 }
 
@@ -276,7 +278,7 @@ double Barrier::max_move(const std::vector<int>& vars) const {
   double xmax = 0.0, dmax = 0.0;
   for (int j : vars) {
     xmax = std::max(xmax, std::abs(x_(j)));
-    dmax = std::max(dmax, std::abs(dx_(j)));
+    dmax = std::max(dmax, std::abs(dir_.dx(j)));
   }
   return dmax > 0.0 ? kMaxMove * (1.0 + xmax) / dmax : kInf;
 }
@@ -302,7 +304,7 @@ void Barrier::order_by_last_step(std::vector<int>& order, std::vector<double>& l
 bool Barrier::trial(double t, double s, const std::vector<int>& vars, const std::vector<int>& blocks, double& df) {
   df = 0.0;
   for (int j : vars) {
-    const double step = s * dx_(j);
+    const double step = s * dir_.dx(j);
     df += t * ip_.c(j) * step;
     if (std::isfinite(ip_.lower(j))) {
       const double r = step / (x_(j) - ip_.lower(j));
@@ -317,7 +319,7 @@ bool Barrier::trial(double t, double s, const std::vector<int>& vars, const std:
   }
   for (int k : blocks) {
     BlockWork& w = work_[k];
-    trial_llt_.compute(w.Z + s * w.dZ);
+    trial_llt_.compute(w.Z + s * dir_.dZ[k]);
     if (trial_llt_.info() != Eigen::Success) return false;
     const double ld = 2.0 * trial_llt_.matrixLLT().diagonal().array().log().sum();
     if (!std::isfinite(ld)) return false;
@@ -327,23 +329,23 @@ bool Barrier::trial(double t, double s, const std::vector<int>& vars, const std:
 }
 
 StepOutcome Barrier::line_search(double t, double lambda2, const std::vector<int>& vars,
-                        const std::vector<int>& blocks, double& step) {
+                                 const std::vector<int>& blocks, double& step) {
   const double lambda = std::sqrt(lambda2);
   // Z(x + s·dx) = Z(x) + s·dZ, dZ = −Σ dx_j F_j.
   for (int k : blocks) {
     const IBlock& b = ip_.blocks[k];
-    BlockWork& w = work_[k];
-    w.dZ.setZero(b.size, b.size);
+    Mat& dZ = dir_.dZ[k];
+    dZ.setZero(b.size, b.size);
     for (std::size_t a = 0; a < b.vars.size(); ++a) {
-      const double d = dx_(b.vars[a]);
+      const double d = dir_.dx(b.vars[a]);
       if (d == 0.0) continue;
-      for (const Entry& e : b.F[a]) w.dZ(e.row, e.col) -= d * e.value;
+      for (const Entry& e : b.F[a]) dZ(e.row, e.col) -= d * e.value;
     }
   }
   double s_bound = kInf;  // largest step the finite bounds allow
   for (int j : vars) {
-    if (dx_(j) < 0.0 && std::isfinite(ip_.lower(j))) s_bound = std::min(s_bound, (x_(j) - ip_.lower(j)) / -dx_(j));
-    if (dx_(j) > 0.0 && std::isfinite(ip_.upper(j))) s_bound = std::min(s_bound, (ip_.upper(j) - x_(j)) / dx_(j));
+    if (dir_.dx(j) < 0.0 && std::isfinite(ip_.lower(j))) s_bound = std::min(s_bound, (x_(j) - ip_.lower(j)) / -dir_.dx(j));
+    if (dir_.dx(j) > 0.0 && std::isfinite(ip_.upper(j))) s_bound = std::min(s_bound, (ip_.upper(j) - x_(j)) / dir_.dx(j));
   }
   double s = std::min({1.0, 0.99 * s_bound, max_move(vars)});
   const double slope = -lambda2;  // gᵀdx
@@ -360,7 +362,7 @@ StepOutcome Barrier::line_search(double t, double lambda2, const std::vector<int
     if (s < kMinStep) return StepOutcome::Stalled;
   }
   for (int attempt = 0; attempt < 2; ++attempt) {
-    for (int j : vars) x_(j) += s * dx_(j);
+    for (int j : vars) x_(j) += s * dir_.dx(j);
     bool ok = true;
     for (int k : blocks) ok = refresh_block(k) && ok;
     if (ok) {
@@ -368,7 +370,7 @@ StepOutcome Barrier::line_search(double t, double lambda2, const std::vector<int
       return StepOutcome::Stepped;
     }
     // Rounding between Z + s·dZ and Z(x + s·dx): retreat halfway and retry once.
-    for (int j : vars) x_(j) -= 0.5 * s * dx_(j);
+    for (int j : vars) x_(j) -= 0.5 * s * dir_.dx(j);
     s *= 0.5;
     ok = true;
     for (int k : blocks) ok = refresh_block(k) && ok;
@@ -376,7 +378,7 @@ StepOutcome Barrier::line_search(double t, double lambda2, const std::vector<int
       step = s;
       return StepOutcome::Stepped;
     }
-    for (int j : vars) x_(j) -= s * dx_(j);
+    for (int j : vars) x_(j) -= s * dir_.dx(j);
     s *= 0.5;
   }
   for (int k : blocks) refresh_block(k);

@@ -19,6 +19,20 @@ double residual_term(const Vec& r, const Vec& x);
 
 enum class StepOutcome { Centered, Stepped, Stalled, Singular };
 
+/// A search direction: dx and the bound multipliers' dw_l, dw_u, and per block dZ = −Σ dx F
+/// (primal: lower triangle; primal–dual: full) and the dual block's dX (primal–dual only).
+struct Direction {
+  Vec dx, dwl, dwu;
+  std::vector<Mat> dX, dZ;
+  void swap(Direction& o) noexcept {
+    dx.swap(o.dx);
+    dwl.swap(o.dwl);
+    dwu.swap(o.dwu);
+    dX.swap(o.dX);
+    dZ.swap(o.dZ);
+  }
+};
+
 /// Workspace of the path-following method on one internal problem.
 class Barrier {
  public:
@@ -117,14 +131,14 @@ class Barrier {
   void assemble_pd_matrix();
 
   /// Direction for the target σμ: B dx = −c − σμ p (+ h, the Mehrotra second-order term from the
-  /// stored affine direction when `corrector`), then dZ = −Σ dx F, and
+  /// affine direction when one is given), then dZ = −Σ dx F, and
   /// dX = σμ Z⁻¹ − X − sym(X dZ Z⁻¹) (− sym(dX_a dZ_a Z⁻¹)), dw likewise.
-  bool pd_direction(double sigma_mu, bool corrector);
+  bool pd_direction(double sigma_mu, const Direction* affine);
 
-  /// dZ = −Σ dx F, dX and dw of pd_direction from the current dx_; false when one of dX and dw
+  /// dZ = −Σ dx F, dX and dw of pd_direction from the current dx; false when one of dX and dw
   /// is not finite (each block's dX is tested while it is still in cache, not in a pass of its
   /// own).
-  bool direction_from_dx(double sigma_mu, bool corrector);
+  bool direction_from_dx(double sigma_mu, const Direction* affine);
 
   /// The primal–dual iterate, to return to the best one when the run stalls.
   struct PdState {
@@ -148,15 +162,13 @@ class Barrier {
   /// eigenvalues of X_k Z_k) over all blocks, divided by μ; also the worst block.
   void centrality(double mu, double& lo, double& hi, int& worst) const;
 
-  /// Keeps the current direction as the affine (predictor) one, which the corrector reads.
+  /// Exchanges the current direction with d (sized on first use): sets it aside — as the affine
+  /// one the corrector reads, or to compare another direction with it — and puts it back.
   /// By exchanging storage, not copying: every caller computes a new direction next
-  /// (pd_direction writes dx, dZ, dX and dw before it reads them) or puts this one back
-  /// (restore_direction), so the current direction's storage needs no content in between. At
-  /// r = 2048 a copy was one more pass over all blocks' dX and dZ per call, through memory.
-  void store_affine() { exchange_direction(affine_); }
-  /// Sets the current direction aside (keep_direction) and puts it back (restore_direction).
-  void keep_direction() { exchange_direction(kept_); }
-  void restore_direction() { exchange_direction(kept_); }
+  /// (pd_direction writes dx, dZ, dX and dw before it reads them) or exchanges this one back,
+  /// so the current direction's storage needs no content in between. At r = 2048 a copy was
+  /// one more pass over all blocks' dX and dZ per call, through memory.
+  void exchange_direction(Direction& d);
 
   /// Largest steps keeping Z ≻ 0 (primal) and X ≻ 0, w > 0 (dual), each capped at `cap` (the
   /// callers never take more than a fraction kTau of the step to the boundary, capped at 1, so
@@ -179,14 +191,12 @@ class Barrier {
  private:
   struct BlockWork {
     Mat Z;                ///< lower triangle
-    Mat dZ;               ///< primal: lower triangle; primal–dual: full
     Eigen::LLT<Mat> llt;
     double logdet = 0.0;
     std::vector<int> hpos;
     // primal–dual only
     Mat S;                ///< Z⁻¹
     Mat X;
-    Mat dX;
     Mat T;
     Mat C;                ///< corrector term dX_a dZ_a Z⁻¹ of the current iteration
     Mat C2;               ///< scratch of the Gram-form X dZ Z⁻¹
@@ -195,14 +205,8 @@ class Barrier {
     Mat Li;               ///< L⁻¹ for Z = L Lᵀ (pd_matrix)
     bool gram = false;    ///< the Newton matrix was formed by gram_kernel
   };
-  /// A copy of the primal–dual search direction: dx, dw_l, dw_u and each block's dX, dZ.
-  struct Direction {
-    Vec dx, dwl, dwu;
-    std::vector<Mat> dX, dZ;
-  };
-  void exchange_direction(Direction& d);
 
-  /// Largest step along dx_ that keeps every move within kMaxMove·(1 + ‖x‖∞).
+  /// Largest step along dir_.dx that keeps every move within kMaxMove·(1 + ‖x‖∞).
   double max_move(const std::vector<int>& vars) const;
 
   /// tr(A Z) for symmetric A (full) and symmetric Z given by its lower triangle.
@@ -256,12 +260,12 @@ class Barrier {
   /// (2·count²·n² flops): H_ij = Σ_pq G_i(p,q) G_j(q,p) = vec(G_i)ᵀ vec(G_jᵀ).
   void block_kernel(std::size_t k, const int* cols, int count);
 
-  /// f(x + s·dx) − f(x) over the given variables and blocks (dx_ is zero elsewhere), computed
+  /// f(x + s·dx) − f(x) over the given variables and blocks (dir_.dx is zero elsewhere), computed
   /// from differences (log det per block, log1p for bounds) so that the large t·cᵀx does not
   /// swamp the decrease; false when infeasible.
   bool trial(double t, double s, const std::vector<int>& vars, const std::vector<int>& blocks, double& df);
 
-  /// Damped Newton step along dx_ (restricted to vars / blocks), then the update.
+  /// Damped Newton step along dir_.dx (restricted to vars / blocks), then the update.
   StepOutcome line_search(double t, double lambda2, const std::vector<int>& vars,
                           const std::vector<int>& blocks, double& step);
 
@@ -287,16 +291,14 @@ class Barrier {
   Vec tr_;
   Vec x_;
   Vec g_;
-  Vec dx_;  ///< current direction
-  Vec rhs_;  ///< the right-hand side dx_ solved for (direction_residual_term)
+  Direction dir_;  ///< the current search direction
+  Vec rhs_;  ///< the right-hand side dir_.dx solved for (direction_residual_term)
   bool regularized_ = false;
   bool damped_ = false;
   long factor_generation_ = 0;
   double matrix_scale_ = 1.0;  ///< the factorised matrix is B / matrix_scale_ (reuse_barrier_matrix)
   Vec p_;
-  Vec wl_, wu_, dwl_, dwu_;
-  Direction affine_;  ///< store_affine: the predictor direction of this iteration
-  Direction kept_;    ///< keep_direction
+  Vec wl_, wu_;
   Eigen::LLT<Mat> xllt_;
   std::vector<int> primal_order_, dual_order_;   ///< max_steps: block order
   std::vector<double> primal_last_, dual_last_;  ///< max_steps: last step limit per block
