@@ -160,8 +160,7 @@ class BarrierBackend final : public Backend {
     // Primal–dual, finished by the primal method from its (strictly feasible) point when it
     // stalls: the primal stopping rule needs no dual residual.
     auto follow = [&](Barrier& bar, const IProblem& ip, Run& run,
-                      const std::function<bool(const Vec&)>& stop,
-                      const std::function<std::string(const Vec&, double)>& after, const char* phase) {
+                      const StopAfterStep& stop, const AfterCenter& after, const char* phase) {
       if (!primal_dual) return follow_path(bar, ip, run, stop, after, phase);
       const Vec start = bar.x();
       PathReport rep = follow_path_pd(bar, ip, run, stop, after, phase);

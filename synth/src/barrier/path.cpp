@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 namespace tsobs::synth::barrier {
@@ -32,24 +33,38 @@ double initial_t(Barrier& bar, const IProblem& ip, bool* factorised = nullptr) {
   return std::clamp(t, 1e-8, 1e8);
 }
 
+/// The limits every step of either loop is subject to, tested before it: the iteration count of
+/// the whole solve and its wall-clock time. Not after the step: the stopping rule must see the
+/// last iterate first (a step that converges within the limit is a converged run).
+std::optional<PathOutcome> limit_reached(const Run& run) {
+  if (run.iterations >= run.settings.max_iterations) return PathOutcome::IterationLimit;
+  if (run.time_up()) return PathOutcome::TimeLimit;
+  return std::nullopt;
+}
+
+/// After a step of either loop: counts it, then tests the phase's early stop and divergence
+/// (cᵀx below −kUnbounded(1 + ‖c‖), or ‖x‖∞ above kDiverged).
+std::optional<PathOutcome> after_step(Run& run, const Barrier& bar, const IProblem& ip,
+                                      const StopAfterStep& stop_after_step) {
+  ++run.iterations;
+  const Vec& x = bar.x();
+  if (stop_after_step && stop_after_step(x)) return PathOutcome::Stopped;
+  if (ip.c.dot(x) < -kUnbounded * (1.0 + ip.c.norm()) || x.lpNorm<Eigen::Infinity>() > kDiverged)
+    return PathOutcome::Unbounded;
+  return std::nullopt;
+}
+
 }  // namespace
 
-PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
-                       const std::function<bool(const Vec&)>& stop_after_step,
-                       const std::function<std::string(const Vec&, double gap)>& after_center,
-                       const char* phase, double t_max) {
+PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
+                       const AfterCenter& after_center, const char* phase, double t_max) {
   PathReport rep;
   double t = std::min(initial_t(bar, ip), t_max);
-  const double cnorm = ip.c.norm();
   for (;;) {
     double prev_lambda2 = kInf;
     for (;;) {
-      if (run.iterations >= run.settings.max_iterations) {
-        rep.outcome = PathOutcome::IterationLimit;
-        return rep;
-      }
-      if (run.time_up()) {
-        rep.outcome = PathOutcome::TimeLimit;
+      if (const auto limit = limit_reached(run)) {
+        rep.outcome = *limit;
         return rep;
       }
       double lambda2 = 0.0;
@@ -69,14 +84,8 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
                      ", Newton decrement² = " + std::to_string(lambda2);
         return rep;
       }
-      ++run.iterations;
-      const Vec& x = bar.x();
-      if (stop_after_step && stop_after_step(x)) {
-        rep.outcome = PathOutcome::Stopped;
-        return rep;
-      }
-      if (ip.c.dot(x) < -kUnbounded * (1.0 + cnorm) || x.lpNorm<Eigen::Infinity>() > kDiverged) {
-        rep.outcome = PathOutcome::Unbounded;
+      if (const auto end = after_step(run, bar, ip, stop_after_step)) {
+        rep.outcome = *end;
         return rep;
       }
       if (lambda2 < kDecrementFloor && lambda2 >= 0.5 * prev_lambda2) break;  // rounding floor
@@ -104,10 +113,8 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
   }
 }
 
-PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
-                          const std::function<bool(const Vec&)>& stop_after_step,
-                          const std::function<std::string(const Vec&, double gap)>& after_center,
-                          const char* phase) {
+PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
+                          const AfterCenter& after_center, const char* phase) {
   PathReport rep;
   bool factorised = false;
   const double t0 = initial_t(bar, ip, &factorised);
@@ -117,7 +124,6 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
   bool first = factorised;
   const long initial_factor = bar.factor_generation();
   const double m = ip.barrier_parameter;
-  const double cnorm = ip.c.norm();
   constexpr double kTau = 0.95;  // fraction of the step to the boundary (SDPA uses 0.9–0.95)
   constexpr int kStallIterations = 15;
   constexpr int kCertifyAttempts = 3;  // each costs one assembly and factorisation
@@ -220,12 +226,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
       return give_up(PathOutcome::Stalled, "primal-dual made no progress in " + std::to_string(kStallIterations) +
                                                " iterations; best gap bound " + fmt(best_bound));
     }
-    if (run.iterations >= run.settings.max_iterations) {
-      rep.outcome = PathOutcome::IterationLimit;
-      return rep;
-    }
-    if (run.time_up()) {
-      rep.outcome = PathOutcome::TimeLimit;
+    if (const auto limit = limit_reached(run)) {
+      rep.outcome = *limit;
       return rep;
     }
     const double mu = gap / m;
@@ -309,14 +311,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
     last_damped = bar.damped();
     if (!(ap > kMinStep) || !bar.pd_update(ap, ad))
       return give_up(PathOutcome::Stalled, "primal-dual step vanished; best gap bound " + fmt(best_bound));
-    ++run.iterations;
-    const Vec& x = bar.x();
-    if (stop_after_step && stop_after_step(x)) {
-      rep.outcome = PathOutcome::Stopped;
-      return rep;
-    }
-    if (ip.c.dot(x) < -kUnbounded * (1.0 + cnorm) || x.lpNorm<Eigen::Infinity>() > kDiverged) {
-      rep.outcome = PathOutcome::Unbounded;
+    if (const auto end = after_step(run, bar, ip, stop_after_step)) {
+      rep.outcome = *end;
       return rep;
     }
   }

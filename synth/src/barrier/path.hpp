@@ -23,6 +23,11 @@ struct Run {
   }
 };
 
+/// Phase 1's early stop, tested after every step: x is strictly feasible.
+using StopAfterStep = std::function<bool(const Vec&)>;
+/// Phase 1's infeasibility claim from a gap bound at x: a message, or empty for none.
+using AfterCenter = std::function<std::string(const Vec&, double gap)>;
+
 enum class PathOutcome { Converged, Stopped, Unbounded, IterationLimit, TimeLimit, Stalled, Singular, Infeasible };
 
 struct PathReport {
@@ -39,10 +44,8 @@ std::string fmt(double v);
 /// The path-following loop on one internal problem from a strictly feasible point.
 /// `stop_after_step` ends the run early (phase 1: x strictly feasible); `after_center` may declare
 /// infeasibility (phase 1: the lower bound s − m/t > 0) by returning a message.
-PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
-                       const std::function<bool(const Vec&)>& stop_after_step,
-                       const std::function<std::string(const Vec&, double gap)>& after_center,
-                       const char* phase, double t_max = kInf);
+PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
+                       const AfterCenter& after_center, const char* phase, double t_max = kInf);
 
 /// Primal–dual path following (HKM direction with Mehrotra's predictor–corrector; Helmberg,
 /// Rendl, Vanderbei & Wolkowicz 1996, Kojima et al. 1997, Monteiro 1997 — what SDPA does) on the
@@ -71,9 +74,7 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run,
 /// lipschitz problem (residual term 5e-3: rejected here).
 /// The run reports Stalled when neither the gap nor ‖r‖∞ has dropped by 10 % in 15
 /// iterations, or the steps vanish; the backend then finishes with the primal method.
-PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run,
-                          const std::function<bool(const Vec&)>& stop_after_step,
-                          const std::function<std::string(const Vec&, double gap)>& after_center,
-                          const char* phase);
+PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
+                          const AfterCenter& after_center, const char* phase);
 
 }  // namespace tsobs::synth::barrier
