@@ -1,13 +1,11 @@
-// The barrier's iterate (docs/design.md §4): the point with its factorised blocks, the dual
-// iterate, and the storage exchange of search directions.
+#include "iterate.hpp"
 
-#include "workspace.hpp"
-
+#include <algorithm>
 #include <cmath>
 
 namespace tsobs::synth::barrier {
 
-bool Barrier::set_point(const Vec& x) {
+bool PrimalIterate::set(const Vec& x) {
   x_ = x;
   for (int j = 0; j < ip_.nv; ++j)
     if (!(x(j) > ip_.lower(j) && x(j) < ip_.upper(j))) return false;
@@ -16,9 +14,23 @@ bool Barrier::set_point(const Vec& x) {
   return true;
 }
 
-double Barrier::value(double t) const {
+bool PrimalIterate::refresh_block(std::size_t k) {
+  const IBlock& b = ip_.blocks[k];
+  BlockPoint& p = blocks_[k];
+  p.Z = b.Z0;
+  for (std::size_t a = 0; a < b.vars.size(); ++a) {
+    const double xv = x_(b.vars[a]);
+    for (const Entry& e : b.F[a]) p.Z(e.row, e.col) -= xv * e.value;
+  }
+  p.llt.compute(p.Z);
+  if (p.llt.info() != Eigen::Success) return false;
+  p.logdet = 2.0 * p.llt.matrixLLT().diagonal().array().log().sum();
+  return std::isfinite(p.logdet);
+}
+
+double PrimalIterate::value(double t) const {
   double f = t * ip_.c.dot(x_);
-  for (const BlockWork& w : work_) f -= w.logdet;
+  for (const BlockPoint& p : blocks_) f -= p.logdet;
   for (int j = 0; j < ip_.nv; ++j) {
     if (std::isfinite(ip_.lower(j))) f -= std::log(x_(j) - ip_.lower(j));
     if (std::isfinite(ip_.upper(j))) f -= std::log(ip_.upper(j) - x_(j));
@@ -26,95 +38,7 @@ double Barrier::value(double t) const {
   return f;
 }
 
-bool Barrier::feasible_without_s(double s) {
-  for (BlockWork& w : work_) {
-    w.T = w.Z;
-    const double delta = 1e-9 * std::max(1.0, w.T.diagonal().cwiseAbs().maxCoeff());
-    w.T.diagonal().array() -= 2.0 * s + delta;
-    trial_llt_.compute(w.T);
-    if (trial_llt_.info() != Eigen::Success) return false;
-  }
-  return true;
-}
-
-void Barrier::set_dual(const std::vector<Mat>& X) {
-  for (std::size_t k = 0; k < work_.size(); ++k) work_[k].X = X[k];
-  wl_ = Vec::Zero(ip_.nv);
-  wu_ = Vec::Zero(ip_.nv);
-}
-
-void Barrier::init_dual(double mu0) {
-  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
-    BlockWork& w = work_[k];
-    w.S.setIdentity(ip_.blocks[k].size, ip_.blocks[k].size);
-    w.llt.solveInPlace(w.S);
-    w.X = mu0 * w.S;
-  }
-  wl_ = Vec::Zero(ip_.nv);
-  wu_ = Vec::Zero(ip_.nv);
-  for (int j = 0; j < ip_.nv; ++j) {
-    if (std::isfinite(ip_.lower(j))) wl_(j) = mu0 / (x_(j) - ip_.lower(j));
-    if (std::isfinite(ip_.upper(j))) wu_(j) = mu0 / (ip_.upper(j) - x_(j));
-  }
-}
-
-void Barrier::save_pd_state(PdState& st) const {
-  st.x = x_;
-  st.wl = wl_;
-  st.wu = wu_;
-  st.X.resize(work_.size());
-  for (std::size_t k = 0; k < work_.size(); ++k) st.X[k] = work_[k].X;
-}
-
-void Barrier::pd_restore(const PdState& st) {
-  x_ = st.x;
-  for (std::size_t k = 0; k < work_.size(); ++k) {
-    work_[k].X = st.X[k];
-    refresh_block(k);
-  }
-  wl_ = st.wl;
-  wu_ = st.wu;
-}
-
-void Barrier::centrality(double mu, double& lo, double& hi, int& worst) const {
-  lo = kInf;
-  hi = 0.0;
-  worst = -1;
-  for (std::size_t k = 0; k < work_.size(); ++k) {
-    const BlockWork& w = work_[k];
-    const Mat L = w.llt.matrixL();
-    const Mat M = L.transpose() * w.X * L;
-    Eigen::SelfAdjointEigenSolver<Mat> es(0.5 * (M + M.transpose()), Eigen::EigenvaluesOnly);
-    const double l = es.eigenvalues().minCoeff() / mu;
-    if (l < lo) {
-      lo = l;
-      worst = static_cast<int>(k);
-    }
-    hi = std::max(hi, es.eigenvalues().maxCoeff() / mu);
-  }
-}
-
-void Barrier::exchange_direction(Direction& d) {
-  d.dX.resize(dir_.dX.size());
-  d.dZ.resize(dir_.dZ.size());
-  dir_.swap(d);
-}
-
-bool Barrier::refresh_block(std::size_t k) {
-  const IBlock& b = ip_.blocks[k];
-  BlockWork& w = work_[k];
-  w.Z = b.Z0;
-  for (std::size_t a = 0; a < b.vars.size(); ++a) {
-    const double xv = x_(b.vars[a]);
-    for (const Entry& e : b.F[a]) w.Z(e.row, e.col) -= xv * e.value;
-  }
-  w.llt.compute(w.Z);
-  if (w.llt.info() != Eigen::Success) return false;
-  w.logdet = 2.0 * w.llt.matrixLLT().diagonal().array().log().sum();
-  return std::isfinite(w.logdet);
-}
-
-void Barrier::bound_terms(int j, double& g, double& h) const {
+void PrimalIterate::bound_terms(int j, double& g, double& h) const {
   if (std::isfinite(ip_.lower(j))) {
     const double d = 1.0 / (x_(j) - ip_.lower(j));
     g -= d;
@@ -124,6 +48,32 @@ void Barrier::bound_terms(int j, double& g, double& h) const {
     const double d = 1.0 / (ip_.upper(j) - x_(j));
     g += d;
     h += d * d;
+  }
+}
+
+bool PrimalIterate::feasible_without_s(double s) const {
+  Mat T;
+  Eigen::LLT<Mat> llt;
+  for (const BlockPoint& p : blocks_) {
+    T = p.Z;
+    const double delta = 1e-9 * std::max(1.0, T.diagonal().cwiseAbs().maxCoeff());
+    T.diagonal().array() -= 2.0 * s + delta;
+    llt.compute(T);
+    if (llt.info() != Eigen::Success) return false;
+  }
+  return true;
+}
+
+void prepare_factors(const BlockPoint& p, const Mat& X, BlockFactors& f, Eigen::LLT<Mat>& scratch) {
+  const Eigen::Index n = p.Z.rows();
+  f.Li.setIdentity(n, n);
+  p.llt.matrixL().solveInPlace(f.Li);
+  f.S.noalias() = f.Li.transpose() * f.Li;
+  scratch.compute(X);
+  f.gram = scratch.info() == Eigen::Success;
+  if (f.gram) {
+    f.R = scratch.matrixL();
+    f.Rt = f.R.transpose();
   }
 }
 

@@ -1,8 +1,7 @@
-// The Newton matrix of the barrier (docs/design.md §4): its sparse pattern, the per-block
-// kernels that form each block's dense contribution, the assembly into CHOLMOD's values and the
-// factorisation with its regularisation and damping.
+#include "newton_matrix.hpp"
 
-#include "workspace.hpp"
+#include "refinement.hpp"
+#include "tuning.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -35,68 +34,97 @@ std::vector<std::vector<int>> hessian_pattern(const IProblem& ip) {
 
 }  // namespace
 
-Barrier::Barrier(const IProblem& ip) : ip_(ip), sys_(ip.nv, hessian_pattern(ip)) {
-  work_.resize(ip.blocks.size());
+NewtonMatrix::NewtonMatrix(const IProblem& ip)
+    : ip_(ip), sys_(ip.nv, hessian_pattern(ip)), hpos_(sys_.pair_positions(block_var_sets(ip))) {
   std::size_t scratch = 0;
-  int max_vars = 0;
-  for (const IBlock& b : ip.blocks) {
-    const int v = static_cast<int>(b.vars.size());
-    max_vars = std::max(max_vars, v);
-    scratch = std::max(scratch, static_cast<std::size_t>(b.size) * b.size * v);
-  }
-  std::vector<std::vector<int>> pos = sys_.pair_positions(block_var_sets(ip));
-  for (std::size_t k = 0; k < ip.blocks.size(); ++k) work_[k].hpos = std::move(pos[k]);
-  g_buf_.resize(scratch);
-  gt_buf_.resize(2 * scratch);  // gram_kernel keeps K and L⁻¹K side by side
+  for (const IBlock& b : ip.blocks)
+    scratch = std::max(scratch, static_cast<std::size_t>(b.size) * b.size * b.vars.size());
+  k_.g_buf.resize(scratch);
+  k_.gt_buf.resize(2 * scratch);  // gram_kernel keeps K and L⁻¹K side by side
   diag_pos_.resize(ip.nv);
   for (int j = 0; j < ip.nv; ++j) diag_pos_[j] = sys_.position(j, j);
-  for (int a = 0; a < max_vars; ++a) identity_cols_.push_back(a);
-  for (int j = 0; j < ip.nv; ++j) all_vars_.push_back(j);
-  for (std::size_t k = 0; k < ip.blocks.size(); ++k) all_blocks_.push_back(static_cast<int>(k));
-  dir_.dx = Vec::Zero(ip.nv);
-  dir_.dX.resize(ip.blocks.size());
-  dir_.dZ.resize(ip.blocks.size());
 }
 
-void Barrier::derivatives(double t) {
-  g_ = t * ip_.c;
+void NewtonMatrix::assemble_barrier(const PrimalIterate& pt, double t, Vec& g) {
+  g = t * ip_.c;
   double* vals = sys_.values();
   std::fill(vals, vals + sys_.nnz(), 0.0);
   for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
     const IBlock& b = ip_.blocks[k];
     const int v = static_cast<int>(b.vars.size());
-    block_kernel(k, identity_cols_.data(), v);
-    for (int a = 0; a < v; ++a) g_(b.vars[a]) += tr_(a);
-    const auto& hpos = work_[k].hpos;
+    block_kernel(b, pt.block(k).llt, v);
+    for (int a = 0; a < v; ++a) g(b.vars[a]) += k_.tr(a);
+    const auto& hpos = hpos_[k];
     std::size_t idx = 0;
     for (int a = 0; a < v; ++a)
-      for (int q = 0; q <= a; ++q) vals[hpos[idx++]] += 0.5 * (h_(a, q) + h_(q, a));
+      for (int q = 0; q <= a; ++q) vals[hpos[idx++]] += 0.5 * (k_.h(a, q) + k_.h(q, a));
   }
   for (int j = 0; j < ip_.nv; ++j) {
     double gj = 0.0, hj = 0.0;
-    bound_terms(j, gj, hj);
-    g_(j) += gj;
+    pt.bound_terms(j, gj, hj);
+    g(j) += gj;
     vals[diag_pos_[j]] += hj;
   }
 }
 
-Mat Barrier::dense_hessian() {
-  Mat H = Mat::Zero(ip_.nv, ip_.nv);
-  for (int col = 0; col < ip_.nv; ++col)
-    for (int row = col; row < ip_.nv; ++row) {
-      const int p = sys_.position(row, col);
-      if (p >= 0) H(row, col) = H(col, row) = sys_.values()[p];
+void NewtonMatrix::assemble_pd(const PrimalIterate& pt, const DualIterate& dual, std::vector<BlockFactors>& factors,
+                               Vec& p) {
+  p = Vec::Zero(ip_.nv);
+  double* vals = sys_.values();
+  std::fill(vals, vals + sys_.nnz(), 0.0);
+  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
+    const IBlock& b = ip_.blocks[k];
+    BlockFactors& f = factors[k];
+    const int v = static_cast<int>(b.vars.size());
+    prepare_factors(pt.block(k), dual.X[k], f, xllt_);
+    if (f.gram)
+      gram_kernel(b, v, f);
+    else
+      pd_kernel(b, v, dual.X[k], f.S);  // X lost definiteness to rounding: the product form
+    for (int a = 0; a < v; ++a) p(b.vars[a]) += k_.tr(a);
+    add_lower(k, v);
+  }
+  const Vec& x = pt.x();
+  for (int j = 0; j < ip_.nv; ++j) {
+    if (std::isfinite(ip_.lower(j))) {
+      const double z = x(j) - ip_.lower(j);
+      p(j) -= 1.0 / z;
+      vals[diag_pos_[j]] += dual.wl(j) / z;
     }
-  return H;
+    if (std::isfinite(ip_.upper(j))) {
+      const double z = ip_.upper(j) - x(j);
+      p(j) += 1.0 / z;
+      vals[diag_pos_[j]] += dual.wu(j) / z;
+    }
+  }
 }
 
-bool Barrier::factorize() {
-  ++factor_generation_;
-  matrix_scale_ = 1.0;  // a new factor is of the matrix as assembled
-  regularized_ = false;
-  damped_ = false;
+void NewtonMatrix::assemble_dual_metric(const DualIterate& dual) {
+  double* vals = sys_.values();
+  std::fill(vals, vals + sys_.nnz(), 0.0);
+  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
+    const int v = static_cast<int>(ip_.blocks[k].vars.size());
+    pd_kernel(ip_.blocks[k], v, dual.X[k], dual.X[k]);
+    add_lower(k, v);
+  }
+  for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] += dual.wl(j) * dual.wl(j) + dual.wu(j) * dual.wu(j);
+}
+
+void NewtonMatrix::add_lower(std::size_t k, int count) {
+  double* vals = sys_.values();
+  const auto& hpos = hpos_[k];
+  std::size_t idx = 0;
+  for (int a = 0; a < count; ++a)
+    for (int q = 0; q <= a; ++q) vals[hpos[idx++]] += k_.h(a, q);
+}
+
+bool NewtonMatrix::factorize() {
+  ++state_.generation;
+  state_.scale = 1.0;  // a new factor is of the matrix as assembled
+  state_.regularized = false;
+  state_.damped = false;
   if (sys_.factorize()) return true;
-  regularized_ = true;
+  state_.regularized = true;
   double scale = 1.0;
   for (int j = 0; j < ip_.nv; ++j) scale = std::max(scale, std::abs(sys_.values()[diag_pos_[j]]));
   double added = 0.0;
@@ -108,7 +136,7 @@ bool Barrier::factorize() {
   return false;
 }
 
-bool Barrier::damp_factor() {
+bool NewtonMatrix::damp_factor() {
   double* vals = sys_.values();
   double top = 0.0;
   for (int j = 0; j < ip_.nv; ++j) top = std::max(top, vals[diag_pos_[j]]);
@@ -121,82 +149,57 @@ bool Barrier::damp_factor() {
   }
   const bool ok = refactor();
   for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] = diag[j];  // the values as before, exactly
-  damped_ = ok;
+  state_.damped = ok;
   return ok;
 }
 
-bool Barrier::refactor() {
-  const double scale = matrix_scale_;
-  const bool was_regularized = regularized_;
+bool NewtonMatrix::refactor() {
+  const double scale = state_.scale;
+  const bool was_regularized = state_.regularized;
   const bool ok = factorize();
-  matrix_scale_ = scale;
-  regularized_ = regularized_ || was_regularized;
+  state_.scale = scale;
+  state_.regularized = state_.regularized || was_regularized;
   return ok;
 }
 
-void Barrier::prepare_block(std::size_t k) {
-  BlockWork& w = work_[k];
-  const int n = ip_.blocks[k].size;
-  w.Li.setIdentity(n, n);
-  w.llt.matrixL().solveInPlace(w.Li);
-  w.S.noalias() = w.Li.transpose() * w.Li;
-  xllt_.compute(w.X);
-  w.gram = xllt_.info() == Eigen::Success;
-  if (w.gram) {
-    w.R = xllt_.matrixL();
-    w.Rt = w.R.transpose();
-  }
-}
+Vec NewtonMatrix::solve(const Vec& b) { return refined_solve(sys_, b); }
 
-void Barrier::reuse_barrier_matrix(double mu0) {
-  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) prepare_block(k);
-  p_ = g_;
-  matrix_scale_ = mu0;
-}
-
-bool Barrier::pd_matrix() {
-  assemble_pd_matrix();
-  return factorize();
-}
-
-void Barrier::assemble_pd_matrix() {
-  p_ = Vec::Zero(ip_.nv);
-  double* vals = sys_.values();
-  std::fill(vals, vals + sys_.nnz(), 0.0);
-  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
-    const IBlock& b = ip_.blocks[k];
-    BlockWork& w = work_[k];
-    const int v = static_cast<int>(b.vars.size());
-    prepare_block(k);
-    if (w.gram)
-      gram_kernel(k, v, w);
-    else
-      pd_kernel(k, v, w.X, w.S);  // X lost definiteness to rounding: the product form
-    for (int a = 0; a < v; ++a) p_(b.vars[a]) += tr_(a);
-    std::size_t idx = 0;
-    for (int a = 0; a < v; ++a)
-      for (int q = 0; q <= a; ++q) vals[w.hpos[idx++]] += h_(a, q);
-  }
-  for (int j = 0; j < ip_.nv; ++j) {
-    if (std::isfinite(ip_.lower(j))) {
-      const double z = x_(j) - ip_.lower(j);
-      p_(j) -= 1.0 / z;
-      vals[diag_pos_[j]] += wl_(j) / z;
+Mat NewtonMatrix::dense() {
+  Mat H = Mat::Zero(ip_.nv, ip_.nv);
+  for (int col = 0; col < ip_.nv; ++col)
+    for (int row = col; row < ip_.nv; ++row) {
+      const int p = sys_.position(row, col);
+      if (p >= 0) H(row, col) = H(col, row) = sys_.values()[p];
     }
-    if (std::isfinite(ip_.upper(j))) {
-      const double z = ip_.upper(j) - x_(j);
-      p_(j) += 1.0 / z;
-      vals[diag_pos_[j]] += wu_(j) / z;
-    }
-  }
+  return H;
 }
 
-void Barrier::pd_kernel(std::size_t k, int count, const Mat& left, const Mat& right) {
-  const IBlock& b = ip_.blocks[k];
+void NewtonMatrix::block_kernel(const IBlock& b, const Eigen::LLT<Mat>& llt, int count) {
   const int n = b.size;
-  Eigen::Map<Mat> Y(g_buf_.data(), static_cast<Eigen::Index>(n) * n, count);
-  Eigen::Map<Mat> GT(gt_buf_.data(), static_cast<Eigen::Index>(n) * n, count);
-  tr_.resize(count);
+  k_.S.setIdentity(n, n);
+  llt.solveInPlace(k_.S);
+  Eigen::Map<Mat> G(k_.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  Eigen::Map<Mat> GT(k_.gt_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  k_.tr.resize(count);
+  for (int i = 0; i < count; ++i) {
+    // G_i = S F_i from F_i's entries: column c of F_i holds value at row r, and the mirror.
+    Eigen::Map<Mat> Gi(G.col(i).data(), n, n);
+    Gi.setZero();
+    for (const Entry& e : b.F[i]) {
+      Gi.col(e.col) += e.value * k_.S.col(e.row);
+      if (e.row != e.col) Gi.col(e.row) += e.value * k_.S.col(e.col);
+    }
+    k_.tr(i) = Gi.trace();  // ∂(−log det Z)/∂x = tr(S F)
+    Eigen::Map<Mat>(GT.col(i).data(), n, n) = Gi.transpose();
+  }
+  k_.h.noalias() = G.transpose() * GT;
+}
+
+void NewtonMatrix::pd_kernel(const IBlock& b, int count, const Mat& left, const Mat& right) {
+  const int n = b.size;
+  Eigen::Map<Mat> Y(k_.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  Eigen::Map<Mat> GT(k_.gt_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  k_.tr.resize(count);
   for (int i = 0; i < count; ++i) {
     Eigen::Map<Mat> Yi(Y.col(i).data(), n, n);
     // (R F_i)ᵀ = F_i R, formed by rows (R symmetric: row c of R is its column c): no
@@ -212,39 +215,38 @@ void Barrier::pd_kernel(std::size_t k, int count, const Mat& left, const Mat& ri
         Gi.row(e.col) += e.value * right.col(e.row).transpose();
       }
     }
-    tr_(i) = Gi.trace();
+    k_.tr(i) = Gi.trace();
   }
-  // h_ is symmetric (tr(F_i L F_j R) = tr(F_j L F_i R) for symmetric L, R): only its lower
+  // k_.h is symmetric (tr(F_i L F_j R) = tr(F_j L F_i R) for symmetric L, R): only its lower
   // triangle is formed and read.
-  h_.resize(count, count);
+  k_.h.resize(count, count);
   // A sum over the coefficients' row supports needs ~4x fewer products on the FJRM rule blocks
   // (7 % fewer instructions in all), but its different rounding sent the fjrm-z2 row from
   // optimal in 20 iterations to a stall at 47 (benchmark of 2013ecf): the GEMM stays.
-  h_.triangularView<Eigen::Lower>() = Y.transpose() * GT;  // half the GEMM
+  k_.h.triangularView<Eigen::Lower>() = Y.transpose() * GT;  // half the GEMM
 }
 
-void Barrier::gram_kernel(std::size_t k, int count, const BlockWork& w) {
-  const IBlock& b = ip_.blocks[k];
+void NewtonMatrix::gram_kernel(const IBlock& b, int count, const BlockFactors& f) {
   const int n = b.size;
-  Eigen::Map<Mat> H(g_buf_.data(), static_cast<Eigen::Index>(n) * n, count);
+  Eigen::Map<Mat> H(k_.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
   // Variables without a low-rank form: K_i = F_i R as consecutive n × n blocks of one
   // n × (n·dense) matrix (column-major), so that L⁻¹ K is a single GEMM.
-  dense_vars_.clear();
-  u_.resize(n);
-  v_.resize(n);
-  tr_.resize(count);
+  k_.dense_vars.clear();
+  k_.u.resize(n);
+  k_.v.resize(n);
+  k_.tr.resize(count);
   for (int i = 0; i < count; ++i) {
-    tr_(i) = trace_product(b.F[i], w.S);
+    k_.tr(i) = trace_product(b.F[i], f.S);
     const auto& cover = b.cover[i];
     if (cover.empty()) {
-      auto Ki = Eigen::Map<Mat>(gt_buf_.data(), n, static_cast<Eigen::Index>(n) * count)
-                    .middleCols(static_cast<Eigen::Index>(dense_vars_.size()) * n, n);
+      auto Ki = Eigen::Map<Mat>(k_.gt_buf.data(), n, static_cast<Eigen::Index>(n) * count)
+                    .middleCols(static_cast<Eigen::Index>(k_.dense_vars.size()) * n, n);
       Ki.setZero();
       for (const Entry& e : b.F[i]) {
-        Ki.row(e.row) += e.value * w.Rt.col(e.col).transpose();
-        if (e.row != e.col) Ki.row(e.col) += e.value * w.Rt.col(e.row).transpose();
+        Ki.row(e.row) += e.value * f.Rt.col(e.col).transpose();
+        if (e.row != e.col) Ki.row(e.col) += e.value * f.Rt.col(e.row).transpose();
       }
-      dense_vars_.push_back(i);
+      k_.dense_vars.push_back(i);
       continue;
     }
     // L⁻¹ F R = Σ_s (L⁻¹ e_s)(Rᵀ g_s)ᵀ + (L⁻¹ g_s)(e_sᵀ R): two outer products per term,
@@ -252,10 +254,10 @@ void Barrier::gram_kernel(std::size_t k, int count, const BlockWork& w) {
     // overhead at n = 6–12 cost more than the arithmetic).
     double* h = H.col(i).data();
     std::fill(h, h + static_cast<std::size_t>(n) * n, 0.0);
-    double* u = u_.data();
-    double* v = v_.data();
-    const double* li = w.Li.data();
-    const double* rt = w.Rt.data();
+    double* u = k_.u.data();
+    double* v = k_.v.data();
+    const double* li = f.Li.data();
+    const double* rt = f.Rt.data();
     for (const CoverTerm& t : cover) {
       std::fill(u, u + n, 0.0);
       std::fill(v, v + n, 0.0);
@@ -276,40 +278,18 @@ void Barrier::gram_kernel(std::size_t k, int count, const BlockWork& w) {
       }
     }
   }
-  if (!dense_vars_.empty()) {
+  if (!k_.dense_vars.empty()) {
     // An explicit L⁻¹ and a GEMM, not a triangular solve: Eigen's TRSM at n = 8–12 took a
     // quarter of the FJRM solve.
-    const Eigen::Index cols = static_cast<Eigen::Index>(n) * static_cast<Eigen::Index>(dense_vars_.size());
-    Eigen::Map<Mat> K(gt_buf_.data(), n, cols);
-    Eigen::Map<Mat> LK(gt_buf_.data() + static_cast<std::size_t>(n) * cols, n, cols);
-    LK.noalias() = w.Li * K;
-    for (std::size_t d = 0; d < dense_vars_.size(); ++d)
-      Eigen::Map<Mat>(H.col(dense_vars_[d]).data(), n, n) = LK.middleCols(static_cast<Eigen::Index>(d) * n, n);
+    const Eigen::Index cols = static_cast<Eigen::Index>(n) * static_cast<Eigen::Index>(k_.dense_vars.size());
+    Eigen::Map<Mat> K(k_.gt_buf.data(), n, cols);
+    Eigen::Map<Mat> LK(k_.gt_buf.data() + static_cast<std::size_t>(n) * cols, n, cols);
+    LK.noalias() = f.Li * K;
+    for (std::size_t d = 0; d < k_.dense_vars.size(); ++d)
+      Eigen::Map<Mat>(H.col(k_.dense_vars[d]).data(), n, n) = LK.middleCols(static_cast<Eigen::Index>(d) * n, n);
   }
-  h_.resize(count, count);
-  h_.triangularView<Eigen::Lower>() = H.transpose() * H;
-}
-
-void Barrier::block_kernel(std::size_t k, const int* cols, int count) {
-  const IBlock& b = ip_.blocks[k];
-  const int n = b.size;
-  S_.setIdentity(n, n);
-  work_[k].llt.solveInPlace(S_);
-  Eigen::Map<Mat> G(g_buf_.data(), static_cast<Eigen::Index>(n) * n, count);
-  Eigen::Map<Mat> GT(gt_buf_.data(), static_cast<Eigen::Index>(n) * n, count);
-  tr_.resize(count);
-  for (int i = 0; i < count; ++i) {
-    // G_i = S F_i from F_i's entries: column c of F_i holds value at row r, and the mirror.
-    Eigen::Map<Mat> Gi(G.col(i).data(), n, n);
-    Gi.setZero();
-    for (const Entry& e : b.F[cols[i]]) {
-      Gi.col(e.col) += e.value * S_.col(e.row);
-      if (e.row != e.col) Gi.col(e.row) += e.value * S_.col(e.col);
-    }
-    tr_(i) = Gi.trace();  // ∂(−log det Z)/∂x = tr(S F)
-    Eigen::Map<Mat>(GT.col(i).data(), n, n) = Gi.transpose();
-  }
-  h_.noalias() = G.transpose() * GT;
+  k_.h.resize(count, count);
+  k_.h.triangularView<Eigen::Lower>() = H.transpose() * H;
 }
 
 }  // namespace tsobs::synth::barrier

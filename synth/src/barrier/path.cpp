@@ -137,13 +137,13 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
   double best_bound = kInf;
   double prev_res_term = kInf;  // the residual term one iteration earlier
   bool last_damped = false;     // the last step came from a damped factor (kCollapse)
-  Barrier::PdState best;
+  SavedIterate best;
   Direction affine;  // the predictor direction of the iteration, which the corrector reads
   Direction kept;    // a direction set aside while another is tried
   // On a stall or failure: back to the iterate with the smallest gap bound.
   auto give_up = [&](PathOutcome outcome, std::string detail) {
     if (std::isfinite(best_bound)) {
-      bar.pd_restore(best);
+      bar.restore(best);
       rep.gap = best_bound;
     }
     rep.outcome = outcome;
@@ -202,7 +202,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     }
     if (bound < best_bound) {
       best_bound = bound;
-      bar.save_pd_state(best);
+      bar.save(best);
     }
     if (gap <= target && bound > kResidualSlack * target && certify_attempts++ < kCertifyAttempts) {
       // The complementarity is there, the residual term is not: try the exact dual correction.

@@ -2,7 +2,8 @@
 // The barrier's path-following loops (docs/design.md §4): the primal log-barrier method and the
 // primal–dual method, on one internal problem from a strictly feasible point.
 
-#include "workspace.hpp"
+#include "step.hpp"
+#include "tuning.hpp"
 #include "tsobs/synth/backend.hpp"
 
 #include <chrono>

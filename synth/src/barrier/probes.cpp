@@ -3,7 +3,8 @@
 
 #include "tsobs/synth/barrier.hpp"
 
-#include "workspace.hpp"
+#include "refinement.hpp"
+#include "step.hpp"
 
 #include <stdexcept>
 #include <string>

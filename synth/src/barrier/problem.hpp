@@ -74,6 +74,13 @@ struct IProblem {
   int barrier_parameter = 0;    ///< m = Σ block sizes + finite bounds
 };
 
+/// tr(F T) for F given by its lower entries (symmetric) and any square T.
+inline double trace_product(std::span<const Entry> F, const Mat& T) {
+  double s = 0.0;
+  for (const Entry& e : F) s += e.value * (e.row == e.col ? T(e.row, e.row) : T(e.row, e.col) + T(e.col, e.row));
+  return s;
+}
+
 /// Builds the internal problem: `to_internal[j]` is the internal index of original variable j or
 /// −1 (then its value x_full(j) is folded into the constant). `with_s` appends the phase-1
 /// variable s (M_k − sI, i.e. Z_k + sI) as the last internal variable.
