@@ -21,6 +21,28 @@ const char* to_string(SolveStatus s) {
   return "unknown";
 }
 
+const char* to_string(StopReason r) {
+  switch (r) {
+    case StopReason::NotRun: return "not_run";
+    case StopReason::GapBelowTolerance: return "gap_below_tolerance";
+    case StopReason::GapBelowResidualTerm: return "gap_below_residual_term";
+    case StopReason::CertifiedGap: return "certified_gap";
+    case StopReason::BarrierParameter: return "barrier_parameter";
+    case StopReason::FeasibilityProblem: return "feasibility_problem";
+    case StopReason::NoFreeVariables: return "no_free_variables";
+    case StopReason::Phase1Infeasible: return "phase1_infeasible";
+    case StopReason::Phase1NoStrictInterior: return "phase1_no_strict_interior";
+    case StopReason::Unbounded: return "unbounded";
+    case StopReason::IterationLimit: return "iteration_limit";
+    case StopReason::TimeLimit: return "time_limit";
+    case StopReason::Stalled: return "stalled";
+    case StopReason::FactorizationFailed: return "factorization_failed";
+    case StopReason::Unsupported: return "unsupported";
+    case StopReason::BackendReported: return "backend_reported";
+  }
+  return "unknown";
+}
+
 void SolverSettings::validate() const {
   if (!std::isfinite(tolerance) || tolerance <= 0.0 || tolerance >= 1.0)
     throw std::invalid_argument("solver tolerance must be in (0, 1), got " + std::to_string(tolerance));

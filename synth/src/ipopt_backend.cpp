@@ -510,6 +510,7 @@ class IpoptBackend final : public Backend {
     res.time_s = std::chrono::duration<double>(Clock::now() - start).count();
     res.raw_status = static_cast<int>(st);
     res.raw_status_name = status_name(st);
+    res.stop_reason = StopReason::BackendReported;
 
     res.x = nlp->solution();
     const bool have_x = res.x.size() == problem.num_vars() && res.x.allFinite();

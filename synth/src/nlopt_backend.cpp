@@ -404,6 +404,7 @@ SolveResult Solver::finish(SolveStatus st, const std::string& msg, const Vec& x)
   res.iterations = static_cast<int>(std::min<long>(evaluations_, std::numeric_limits<int>::max()));
   res.raw_status = static_cast<int>(last_result_);
   res.raw_status_name = result_name(last_result_);
+  res.stop_reason = StopReason::BackendReported;
   res.time_s = seconds_since(t0_);
   std::ostringstream m;
   m << nlopt_algorithm_to_string(static_cast<nlopt_algorithm>(algo_)) << log_.str() << "; " << msg

@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <optional>
 #include <random>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -171,6 +172,24 @@ TEST_CASE("barrier: closed-form optima", "[unit][barrier]") {
     const SolveResult r = run(hyperbola_problem(), algo);
     require_optimum(r, 2.0 + 2.0 * kEps);
     CHECK(r.iterations > 0);
+    // The start x = 0 is infeasible: phase 1 ran, and ended at a strictly feasible point.
+    CHECK(r.phase1_iterations > 0);
+    CHECK(r.phase1_iterations < r.iterations);
+    CHECK(r.phase1_s.has_value());
+    CHECK(!r.phase1_s_lower.has_value());
+    // The stopping rule's bound is within the tolerance (of max(1, |cᵀx|), here cᵀx summed over
+    // the same two variables as the rule: no rounding between them).
+    CHECK(r.gap_bound >= 0.0);
+    CHECK(r.gap_bound <= kTol * std::max(1.0, std::abs(r.objective)) * (algo == "primal" ? 1.0 : 100.0));
+    if (algo == "primal") {
+      CHECK(r.stop_reason == StopReason::BarrierParameter);
+      CHECK(std::isnan(r.complementarity));  // the primal method has no dual iterate
+    } else {
+      CHECK((r.stop_reason == StopReason::GapBelowTolerance || r.stop_reason == StopReason::GapBelowResidualTerm ||
+             r.stop_reason == StopReason::CertifiedGap));
+      CHECK(r.complementarity >= 0.0);
+      CHECK(r.complementarity <= r.gap_bound);
+    }
   }
   SECTION("an active variable bound and a fixed variable") {
     // min −x  s.t.  x + y − 6 <= −ε, y ∈ [2, 2] fixed, x <= 10: x* = 4 − ε.
@@ -200,6 +219,7 @@ TEST_CASE("barrier: closed-form optima", "[unit][barrier]") {
     p.c.setZero();
     const SolveResult r = run(p, algo);
     REQUIRE(r.status == SolveStatus::Optimal);
+    CHECK(r.stop_reason == StopReason::FeasibilityProblem);
     CHECK(r.worst_lambda_max < -kEps);
   }
 }
@@ -211,7 +231,17 @@ TEST_CASE("barrier: infeasible problems are detected in phase 1", "[unit][barrie
     const SolveResult r = run(infeasible_diag_problem(), algo);
     INFO(r.message);
     REQUIRE(r.status == SolveStatus::Infeasible);
+    CHECK(r.stop_reason == StopReason::Phase1Infeasible);
     CHECK_THAT(r.message, Contains("s*"));
+    // A lower bound on s* = 1 + ε (proved up to the centring tolerance that kGapSlack covers),
+    // below phase 1's last s; phase 2 did not run.
+    REQUIRE(r.phase1_s_lower.has_value());
+    REQUIRE(r.phase1_s.has_value());
+    CHECK(*r.phase1_s_lower > 0.0);
+    CHECK(*r.phase1_s_lower <= (1.0 + kEps) * (1.0 + kGapSlack * kTol));
+    CHECK(*r.phase1_s_lower <= *r.phase1_s);
+    CHECK(r.phase1_iterations == r.iterations);
+    CHECK(std::isnan(r.gap_bound));
     // Every x has max λ = 1 + |x| >= 1: the returned point cannot do better, and phase 1 has
     // moved from the start's 1 + |x0| towards it.
     CHECK(r.worst_lambda_max >= 1.0 - 1e-12);
@@ -255,6 +285,7 @@ TEST_CASE("barrier: unbounded problems", "[unit][barrier]") {
     const SolveResult r = run(p, algo);
     INFO(r.message);
     CHECK(r.status == SolveStatus::Unbounded);
+    CHECK(r.stop_reason == StopReason::Unbounded);
   }
   SECTION("a variable no block sees, with c pointing to an infinite bound") {
     Problem p = hyperbola_problem();
@@ -274,6 +305,7 @@ TEST_CASE("barrier: bilinear problems are refused as a status", "[unit][barrier]
   CHECK(r.status == SolveStatus::NumericalError);
   CHECK(r.message == "barrier backend: affine problems only; use ipopt for max-alpha");
   CHECK(r.raw_status_name == "bilinear_unsupported");
+  CHECK(r.stop_reason == StopReason::Unsupported);
   Vec x = Vec::Ones(2);
   CHECK_THROWS_AS(evaluate_barrier(p, x, 1.0), std::invalid_argument);
 }
@@ -286,6 +318,7 @@ TEST_CASE("barrier: limits and bad input", "[unit][barrier][badinput]") {
     s.max_iterations = 1;
     const SolveResult r = run(hyperbola_problem(), algo, s);
     CHECK(r.status == SolveStatus::IterationLimit);
+    CHECK(r.stop_reason == StopReason::IterationLimit);
     CHECK(r.iterations <= 1);
   }
   SECTION("time limit") {
@@ -293,6 +326,7 @@ TEST_CASE("barrier: limits and bad input", "[unit][barrier][badinput]") {
     s.time_limit_s = 1e-9;  // expires before the first Newton step
     const SolveResult r = run(hyperbola_problem(), algo, s);
     CHECK(r.status == SolveStatus::TimeLimit);
+    CHECK(r.stop_reason == StopReason::TimeLimit);
   }
   SECTION("x0 of the wrong size") {
     SolverSettings s;
@@ -312,10 +346,30 @@ TEST_CASE("barrier: limits and bad input", "[unit][barrier][badinput]") {
 TEST_CASE("barrier: the result says not run until it ran", "[unit][barrier]") {
   const SolveResult fresh;
   CHECK(fresh.status == SolveStatus::NotRun);
+  CHECK(fresh.stop_reason == StopReason::NotRun);
+  CHECK(std::isnan(fresh.gap_bound));
   const SolveResult r = make_backend("barrier")->solve(hyperbola_problem(), SolverSettings{});  // default algorithm
   CHECK(r.backend == "barrier");
   CHECK(r.raw_status_name == "converged");
+  CHECK(r.stop_reason != StopReason::NotRun);
   CHECK(r.time_s >= 0.0);
+  // The other backends name their reason in raw_status_name.
+  for (const std::string backend : {"ipopt", "nlopt"}) {
+    INFO(backend);
+    CHECK(make_backend(backend)->solve(hyperbola_problem(), SolverSettings{}).stop_reason == StopReason::BackendReported);
+  }
+}
+
+TEST_CASE("barrier: every stop reason has its own name", "[unit][barrier]") {
+  std::set<std::string> names;
+  const int last = static_cast<int>(StopReason::BackendReported);
+  for (int i = 0; i <= last; ++i) {
+    const std::string name = to_string(static_cast<StopReason>(i));
+    INFO(i << " " << name);
+    CHECK(name != "unknown");
+    CHECK(names.insert(name).second);
+  }
+  CHECK(std::string(to_string(StopReason::GapBelowTolerance)) == "gap_below_tolerance");
 }
 
 TEST_CASE("barrier: gradient and Hessian against finite differences", "[unit][barrier]") {
@@ -590,40 +644,43 @@ TEST_CASE("barrier: structured lipschitz max-beta family (build_formulation)", "
   CHECK(r64.gamma >= r16.gamma * (1.0 - kGapSlack * kTol));
 }
 
-TEST_CASE("barrier: the primal-dual Optimal message names the test that stopped it, and its numbers hold",
-          "[unit][barrier]") {
-  // follow_path_pd stops when the gap estimate B (complementarity G plus the dual-residual term)
-  // is <= 100·tol·s, s = max(1, |cᵀx|), and G <= tol·s or (phase 2, the residual term at its
-  // floor, no damped step just before) G <= B − G; the message quotes G and B.
-  // These checks are of the message's consistency with that rule (r = 16 and 64 stop on G <= tol·s;
-  // the residual branch is reached only at r >= 2048 of the benchmark family). The numbers are
-  // printed with 6 significant digits: comparisons allow 1e-5 relative.
-  const double kPrinted = 1e-5;
+TEST_CASE("barrier: the primal-dual stop reason and its measures satisfy the stopping rule", "[unit][barrier]") {
+  // follow_path_pd stops when the gap estimate B = G + R (complementarity G, dual-residual term R)
+  // is <= 100·tol·s, s = max(1, |cᵀx|), and G <= tol·s (GapBelowTolerance) or (phase 2, the
+  // residual term at its floor, no damped step just before) G <= B − G (GapBelowResidualTerm).
+  // The result carries G and B as the rule computed them (G recomputed at the same iterate by the
+  // same operations: the same double), so the rule's inequalities hold exactly. r = 16 and 64 stop
+  // on G <= tol·s; the residual branch is reached only at r >= 2048 of the benchmark family.
+  const double eps = std::numeric_limits<double>::epsilon();
   for (int rules : {16, 64}) {
     const FamilyRun fr = solve_family(rules, true);
     check_family_run(fr);
-    const std::string& msg = fr.result.message;
-    INFO(msg);
-    const double s = std::max(1.0, std::abs(fr.result.objective));
-    const std::string g_key = "gap tr(XZ) + w·slack = ", b_key = "the duality-gap estimate is ";
-    const auto g_at = msg.find(g_key), b_at = msg.find(b_key);
-    REQUIRE(g_at != std::string::npos);
-    REQUIRE(b_at != std::string::npos);
-    const double G = std::stod(msg.substr(g_at + g_key.size()));
-    const double B = std::stod(msg.substr(b_at + b_key.size()));
+    const SolveResult& res = fr.result;
+    INFO(res.message);
+    // The rule's s is of cᵀx over the free variables, the result's objective over all of them:
+    // the same nonzero terms in another grouping, within N·u relative (N variables; the error
+    // bound of a dot product) — s is taken that much larger.
+    const double s = std::max(1.0, std::abs(res.objective)) * (1.0 + fr.formulation.problem.num_vars() * eps);
+    const double G = res.complementarity, B = res.gap_bound;
     CHECK(G >= 0.0);
-    CHECK(G <= B * (1.0 + kPrinted));  // the residual term is nonnegative
-    CHECK(B <= 100.0 * kTol * s * (1.0 + kPrinted));
-    if (msg.find("<= tolerance·max(1, |cᵀx|);") != std::string::npos) {
-      CHECK(G <= kTol * s * (1.0 + kPrinted));
+    CHECK(res.residual_term >= 0.0);
+    CHECK(res.dual_residual >= 0.0);
+    CHECK(!res.gap_certified);
+    CHECK(G <= B);  // B = fl(G + R) with R >= 0
+    CHECK(B <= 100.0 * kTol * s);
+    if (res.stop_reason == StopReason::GapBelowTolerance) {
+      CHECK_THAT(res.message, Contains("<= tolerance·max(1, |cᵀx|);"));
+      CHECK(G <= kTol * s);
     } else {
-      REQUIRE_THAT(msg, Contains("<= the dual-residual term;"));
-      CHECK(G <= (B - G) * (1.0 + kPrinted) + kPrinted * B);
+      REQUIRE(res.stop_reason == StopReason::GapBelowResidualTerm);
+      CHECK_THAT(res.message, Contains("<= the dual-residual term;"));
+      CHECK(G <= B - G);  // the rule's own difference, of the same doubles
     }
     // The estimate against a true bound: the primal method's optimum, within its m/t (kGapSlack
     // covers the centring tolerance, see there), must lie within B of the primal–dual objective.
     const FamilyRun pr = solve_family(rules, true, "primal");
     check_family_run(pr);
+    CHECK(pr.result.stop_reason == StopReason::BarrierParameter);
     CHECK(std::abs(fr.result.objective - pr.result.objective) <= B + kGapSlack * kTol * s);
   }
 }
@@ -635,28 +692,27 @@ TEST_CASE("barrier: a tolerance below the rounding floor ends Feasible with a so
   // the iterate with the smallest gap bound B — and that bound must be a sound one: with the
   // default run's optimum x_d and its bound B_d, p* lies in [cᵀx_d − B_d, cᵀx_d], so the tight
   // run's cᵀx must lie in [cᵀx_d − B_d, cᵀx_d + B].
-  const auto number_after = [](const std::string& msg, const std::string& key) {
-    const auto at = msg.find(key);
-    REQUIRE(at != std::string::npos);
-    return std::stod(msg.substr(at + key.size()));
-  };
   const FamilyRun ref = solve_family(16, true);
   check_family_run(ref);
-  const double b_ref = number_after(ref.result.message, "the duality-gap estimate is ");
+  const double b_ref = ref.result.gap_bound;
   const FamilyRun tight = solve_family(16, true, "primal-dual", DesignSettings{}.bound_w, 1e-14);
   INFO(ref.result.message << "\n" << tight.result.message);
   REQUIRE(tight.result.status == SolveStatus::Feasible);
-  const double b_tight = number_after(tight.result.message, "feasible point, last duality-gap bound tr(XZ) + w·slack (+ residual term) = ");
+  CHECK(tight.result.stop_reason == StopReason::Stalled);
+  const double b_tight = tight.result.gap_bound;
   CHECK(b_tight > 0.0);
-  // The messages print 6 significant digits: 1e-5 relative on each bound.
-  const double kPrinted = 1e-5;
-  CHECK(tight.result.objective >= ref.result.objective - b_ref * (1.0 + kPrinted));
-  CHECK(tight.result.objective <= ref.result.objective + b_tight * (1.0 + kPrinted));
+  // The bounds are of cᵀx over the free variables, the objectives summed over all of them: N·u
+  // relative apart at most (the error bound of a dot product of N terms).
+  const double rounding = ref.formulation.problem.num_vars() * std::numeric_limits<double>::epsilon() *
+                          std::max(1.0, std::abs(ref.result.objective));
+  CHECK(tight.result.objective >= ref.result.objective - b_ref - rounding);
+  CHECK(tight.result.objective <= ref.result.objective + b_tight + rounding);
   // The smallest bound of the path: no larger than the one the default tolerance stopped at (the
-  // two runs share their iterates up to that stop: besides stopping and the gap certificate, which
-  // does not move the iterate, the tolerance enters only the damped-direction test of
-  // follow_path_pd, which neither run reaches here).
-  CHECK(b_tight <= b_ref * (1.0 + kPrinted));
+  // two runs share their iterates up to that stop, and compute that iterate's bound by the same
+  // operations: besides stopping and the gap certificate, which does not move the iterate, the
+  // tolerance enters only the damped-direction test of follow_path_pd, which neither run reaches
+  // here).
+  CHECK(b_tight <= b_ref);
 }
 
 namespace {

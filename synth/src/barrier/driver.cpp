@@ -133,11 +133,48 @@ Vec interior_start(const Problem& pb, const Vec& x0) {
   return x;
 }
 
+/// The stop reason of a raw code; Converged has several (the caller sets it).
+StopReason reason_of(BarrierCode c) {
+  switch (c) {
+    case BarrierCode::Converged: return StopReason::NotRun;
+    case BarrierCode::PhaseOneInfeasible: return StopReason::Phase1Infeasible;
+    case BarrierCode::NoStrictInterior: return StopReason::Phase1NoStrictInterior;
+    case BarrierCode::Unbounded: return StopReason::Unbounded;
+    case BarrierCode::IterationLimit: return StopReason::IterationLimit;
+    case BarrierCode::TimeLimit: return StopReason::TimeLimit;
+    case BarrierCode::Stalled: return StopReason::Stalled;
+    case BarrierCode::FactorizationFailed: return StopReason::FactorizationFailed;
+    case BarrierCode::BilinearUnsupported: return StopReason::Unsupported;
+    case BarrierCode::TrivialProblem: return StopReason::NoFreeVariables;
+  }
+  return StopReason::NotRun;
+}
+
 void set_status(SolveResult& r, SolveStatus s, BarrierCode code, std::string message) {
   r.status = s;
+  r.stop_reason = reason_of(code);
   r.raw_status = static_cast<int>(code);
   r.raw_status_name = code_name(code);
   r.message = std::move(message);
+}
+
+/// Phase 2's run information: the gap bound where the path reports one, and the primal–dual
+/// measures of the returned iterate when its dual iterate is the primal–dual method's.
+void record_phase2(SolveResult& res, const PathReport& rep, const Barrier& bar, bool primal_dual) {
+  switch (rep.outcome) {
+    case PathOutcome::Converged:
+    case PathOutcome::IterationLimit:
+    case PathOutcome::TimeLimit:
+    case PathOutcome::Stalled:
+    case PathOutcome::Singular: res.gap_bound = rep.gap; break;
+    default: break;
+  }
+  res.gap_certified = rep.outcome == PathOutcome::Converged && rep.reason == StopReason::CertifiedGap;
+  if (!primal_dual) return;
+  const PdMeasures m = bar.pd_measures();
+  res.complementarity = m.complementarity;
+  res.dual_residual = m.dual_residual;
+  res.residual_term = m.residual_term;
 }
 
 class BarrierBackend final : public Backend {
@@ -260,6 +297,9 @@ class BarrierBackend final : public Backend {
       for (int j = 0; j < N; ++j)
         if (to_int[j] >= 0) x(j) = bar1.x()(to_int[j]);
       res.iterations = run.iterations;
+      res.phase1_iterations = run.iterations;
+      res.phase1_s = bar1.x()(nv);
+      if (s_lower > -kInf) res.phase1_s_lower = s_lower;
       switch (rep.outcome) {
         case PathOutcome::Stopped: break;
         case PathOutcome::Infeasible:
@@ -325,12 +365,14 @@ class BarrierBackend final : public Backend {
     };
     if (c2.isZero(0.0)) {  // a feasibility problem: any strictly feasible point is optimal
       set_status(res, SolveStatus::Optimal, BarrierCode::Converged, "feasible point found (c = 0)");
+      res.stop_reason = StopReason::FeasibilityProblem;
       return finish(res, x);
     }
     fell_back = false;
     const PathReport rep = follow(bar2, ip2, run, nullptr, nullptr, "phase 2");
     copy_back();
     res.iterations = run.iterations;
+    record_phase2(res, rep, bar2, primal_dual && !fell_back);
     const std::string gap =
         (primal_dual && !fell_back ? "duality-gap bound tr(XZ) + w·slack (+ residual term) = " : "duality-gap bound m/t = ") +
         fmt(rep.gap);
@@ -339,6 +381,7 @@ class BarrierBackend final : public Backend {
         set_status(res, SolveStatus::Optimal, BarrierCode::Converged,
                    primal_dual && !fell_back ? rep.converged_by
                                              : gap + " <= tolerance·max(1, |cᵀx|)" + (fell_back ? " (" + rep.detail + ")" : ""));
+        res.stop_reason = rep.reason;
         break;
       case PathOutcome::Unbounded:
         set_status(res, SolveStatus::Unbounded, BarrierCode::Unbounded,

@@ -107,6 +107,7 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
     }
     if (rep.gap <= run.settings.tolerance * std::max(1.0, std::abs(obj))) {
       rep.outcome = PathOutcome::Converged;
+      rep.reason = StopReason::BarrierParameter;
       return rep;
     }
     t *= kMu;
@@ -151,15 +152,15 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     return rep;
   };
   for (;;) {
-    const double gap = bar.complementarity();
-    const Vec r = bar.dual_residual();
-    const double bound = gap + residual_term(r, bar.x());
+    const PdMeasures measures = bar.pd_measures();
+    const double gap = measures.complementarity;
+    const double bound = gap + measures.residual_term;
     const double obj = ip.c.dot(bar.x());
     rep.gap = bound;
     rep.t = m / gap;
     if (run.settings.verbose)
       std::fprintf(stderr, "barrier %s (primal-dual): c'x = %.10e  gap = %.3e  |r|_inf = %.3e  bound = %.3e  steps = %d\n",
-                   phase, obj, gap, r.lpNorm<Eigen::Infinity>(), bound, run.iterations);
+                   phase, obj, gap, measures.dual_residual, bound, run.iterations);
     if (after_center) {
       // A claim from the gap (phase 1: "no strictly feasible point") needs a true bound, and
       // `bound` is one only when r = 0: its residual term assumes x* near x, which fails far from
@@ -194,6 +195,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     prev_res_term = res_term;
     if (bound <= kResidualSlack * target && (gap <= target || (residual_floor && gap <= res_term))) {
       rep.outcome = PathOutcome::Converged;
+      rep.reason = gap <= target ? StopReason::GapBelowTolerance : StopReason::GapBelowResidualTerm;
       rep.converged_by = "gap tr(XZ) + w·slack = " + fmt(gap) +
                          (gap <= target ? " <= tolerance·max(1, |cᵀx|)" : " <= the dual-residual term") +
                          "; with that term the duality-gap estimate is " + fmt(bound) +
@@ -212,12 +214,13 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
       if (cert <= target) {
         rep.gap = cert;
         rep.outcome = PathOutcome::Converged;
+        rep.reason = StopReason::CertifiedGap;
         rep.converged_by = "duality-gap bound of an exactly dual-feasible correction = " + fmt(cert) +
                            " <= tolerance·max(1, |cᵀx|)";
         return rep;
       }
     }
-    const double res = r.lpNorm<Eigen::Infinity>();
+    const double res = measures.dual_residual;
     if (gap < 0.9 * best_gap || res < 0.9 * best_res) {  // progress in either
       best_gap = std::min(best_gap, gap);
       best_res = std::min(best_res, res);

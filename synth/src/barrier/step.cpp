@@ -409,6 +409,15 @@ Vec Barrier::dual_residual() const {
   return r;
 }
 
+PdMeasures Barrier::pd_measures() const {
+  PdMeasures m;
+  m.complementarity = complementarity();
+  const Vec r = dual_residual();
+  m.dual_residual = r.lpNorm<Eigen::Infinity>();
+  m.residual_term = residual_term(r, pt_.x());
+  return m;
+}
+
 double Barrier::certified_gap() {
   const Vec r = dual_residual();
   newton_.assemble_dual_metric(dual_);

@@ -17,6 +17,13 @@ double residual_term(const Vec& r, const Vec& x);
 
 enum class StepOutcome { Centered, Stepped, Stalled, Singular };
 
+/// What the primal–dual stopping rule reads of an iterate (objective units).
+struct PdMeasures {
+  double complementarity = 0.0;  ///< Σ_k tr(X_k Z_k) + Σ w·slack
+  double dual_residual = 0.0;    ///< ‖r‖∞, r = c + Σ_k tr(F_k· X_k) − w_l + w_u
+  double residual_term = 0.0;    ///< residual_term(r, x)
+};
+
 /// The blocks in the order of the step limits they set in the previous max_steps call, smallest
 /// first, with those limits (+inf: did not limit).
 struct BlockOrder {
@@ -121,6 +128,8 @@ class Barrier {
   double complementarity() const;
   /// r = c + Σ_k tr(F_k· X_k) − w_l + w_u.
   Vec dual_residual() const;
+  /// The complementarity and the dual residual's two measures at the iterate.
+  PdMeasures pd_measures() const;
   /// A gap certified by an exactly dual-feasible point: the residual r of (X, w) is removed by
   /// X' = X + X D X, D = Σ_i y_i F_i (w' likewise), with y from Σ_i y_i tr(F_j X F_i X) = −r_j —
   /// the smallest correction in the X-metric, one more sparse factorisation of the same
