@@ -33,6 +33,16 @@ double initial_t(Barrier& bar, const IProblem& ip, bool* factorised = nullptr) {
   return std::clamp(t, 1e-8, 1e8);
 }
 
+/// The Optimal message of a primal–dual stop: the test that passed, with its numbers.
+std::string converged_message(const StopDecision& d, double gap, double bound) {
+  if (d.reason == StopReason::CertifiedGap)
+    return "duality-gap bound of an exactly dual-feasible correction = " + fmt(bound) + " <= tolerance·max(1, |cᵀx|)";
+  return "gap tr(XZ) + w·slack = " + fmt(gap) +
+         (d.reason == StopReason::GapBelowTolerance ? " <= tolerance·max(1, |cᵀx|)" : " <= the dual-residual term") +
+         "; with that term the duality-gap estimate is " + fmt(bound) + " <= " + fmt(kResidualSlack) +
+         "·tolerance·max(1, |cᵀx|)";
+}
+
 /// The limits every step of either loop is subject to, tested before it: the iteration count of
 /// the whole solve and its wall-clock time. Not after the step: the stopping rule must see the
 /// last iterate first (a step that converges within the limit is a converged run).
@@ -55,6 +65,23 @@ std::optional<PathOutcome> after_step(Run& run, const Barrier& bar, const IProbl
 }
 
 }  // namespace
+
+StopDecision check_termination(const StopInput& in, double tolerance) {
+  StopDecision d;
+  d.target = tolerance * std::max(1.0, std::abs(in.objective));
+  if (in.kind != GapKind::Estimate) {
+    if (in.gap <= d.target)
+      d.reason = in.kind == GapKind::Certified ? StopReason::CertifiedGap : StopReason::BarrierParameter;
+    return d;
+  }
+  const double res_term = in.bound - in.gap;
+  if (in.bound <= kResidualSlack * d.target && (in.gap <= d.target || (in.residual_floor && in.gap <= res_term))) {
+    d.reason = in.gap <= d.target ? StopReason::GapBelowTolerance : StopReason::GapBelowResidualTerm;
+    return d;
+  }
+  d.certify = in.gap <= d.target && in.bound > kResidualSlack * d.target;
+  return d;
+}
 
 PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
                        const AfterCenter& after_center, const char* phase, double t_max) {
@@ -105,9 +132,10 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
         return rep;
       }
     }
-    if (rep.gap <= run.settings.tolerance * std::max(1.0, std::abs(obj))) {
+    const StopDecision stop = check_termination({GapKind::BarrierParameter, obj, rep.gap, rep.gap}, run.settings.tolerance);
+    if (stop.stop()) {
       rep.outcome = PathOutcome::Converged;
-      rep.reason = StopReason::BarrierParameter;
+      rep.reason = stop.reason;
       return rep;
     }
     t *= kMu;
@@ -128,11 +156,6 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
   constexpr double kTau = 0.95;  // fraction of the step to the boundary (SDPA uses 0.9–0.95)
   constexpr int kStallIterations = 15;
   constexpr int kCertifyAttempts = 3;  // each costs one assembly and factorisation
-  // The residual term counts one variable at full weight, a pessimistic estimate of
-  // rᵀ(x − x*): it may exceed the tolerance by this factor (measured with the earlier
-  // ‖r‖∞·‖x‖∞ term: the false optimum it guards against was 1e5 above it, the problem-set
-  // lipschitz problem stalled 30 above).
-  constexpr double kResidualSlack = 100.0;
   double best_gap = kInf, best_res = kInf;
   int since_best = 0, certify_attempts = 0;
   double best_bound = kInf;
@@ -180,43 +203,38 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
         return rep;
       }
     }
-    const double target = run.settings.tolerance * std::max(1.0, std::abs(obj));
-    // Converged once the bound is within the residual allowance and the complementarity is no
-    // longer what limits it: below the tolerance, or below the residual term (bound − gap) once
-    // that term has stopped falling (it is at least half what it was one iteration earlier: at
-    // the rounding floor of r it does not fall with the gap, so further iterations cannot lower
-    // the bound below it). Measured at r = 1024 (synthetic): bound 5.5e-7 after 45 iterations,
-    // against 9.3e-7 after 61 when the complementarity alone had to reach 1e-8. The residual
-    // branch is not taken in phase 1 (stop_after_step: there "converged" means no feasible point
-    // was reached) nor right after a damped step (kCollapse), whose residual δ·dx is spread over
-    // many variables, where the max-based residual term underestimates its effect.
+    // The residual term has stopped falling when it is at least half what it was one iteration
+    // earlier. Measured at r = 1024 (synthetic): bound 5.5e-7 after 45 iterations, against
+    // 9.3e-7 after 61 when the complementarity alone had to reach 1e-8. The residual branch is
+    // not taken in phase 1 (stop_after_step: there "converged" means no feasible point was
+    // reached) nor right after a damped step (kCollapse), whose residual δ·dx is spread over many
+    // variables, where the max-based residual term underestimates its effect.
     const double res_term = bound - gap;
     const bool residual_floor = !stop_after_step && !last_damped && res_term >= 0.5 * prev_res_term;
     prev_res_term = res_term;
-    if (bound <= kResidualSlack * target && (gap <= target || (residual_floor && gap <= res_term))) {
+    const StopDecision stop =
+        check_termination({GapKind::Estimate, obj, gap, bound, residual_floor}, run.settings.tolerance);
+    const double target = stop.target;
+    if (stop.stop()) {
       rep.outcome = PathOutcome::Converged;
-      rep.reason = gap <= target ? StopReason::GapBelowTolerance : StopReason::GapBelowResidualTerm;
-      rep.converged_by = "gap tr(XZ) + w·slack = " + fmt(gap) +
-                         (gap <= target ? " <= tolerance·max(1, |cᵀx|)" : " <= the dual-residual term") +
-                         "; with that term the duality-gap estimate is " + fmt(bound) +
-                         " <= 100·tolerance·max(1, |cᵀx|)";
+      rep.reason = stop.reason;
+      rep.converged_by = converged_message(stop, gap, bound);
       return rep;
     }
     if (bound < best_bound) {
       best_bound = bound;
       bar.save(best);
     }
-    if (gap <= target && bound > kResidualSlack * target && certify_attempts++ < kCertifyAttempts) {
-      // The complementarity is there, the residual term is not: try the exact dual correction.
+    if (stop.certify && certify_attempts++ < kCertifyAttempts) {
       const double cert = bar.certified_gap();
       if (run.settings.verbose)
         std::fprintf(stderr, "barrier %s (primal-dual):   certified gap after the dual correction = %.3e\n", phase, cert);
-      if (cert <= target) {
+      const StopDecision certified = check_termination({GapKind::Certified, obj, cert, cert}, run.settings.tolerance);
+      if (certified.stop()) {
         rep.gap = cert;
         rep.outcome = PathOutcome::Converged;
-        rep.reason = StopReason::CertifiedGap;
-        rep.converged_by = "duality-gap bound of an exactly dual-feasible correction = " + fmt(cert) +
-                           " <= tolerance·max(1, |cᵀx|)";
+        rep.reason = certified.reason;
+        rep.converged_by = converged_message(certified, cert, cert);
         return rep;
       }
     }

@@ -40,6 +40,40 @@ struct PathReport {
   std::string detail;
 };
 
+/// The kind of gap the stopping rule is given.
+enum class GapKind {
+  BarrierParameter,  ///< primal: m/t at a centred point, a bound
+  Estimate,          ///< primal–dual: complementarity plus the dual-residual term
+  Certified,         ///< the bound of an exactly dual-feasible correction
+};
+
+/// What the stopping rule reads of an iterate, in objective units.
+struct StopInput {
+  GapKind kind = GapKind::Estimate;
+  double objective = 0.0;       ///< cᵀx
+  double gap = kInf;            ///< m/t, the complementarity, or the certified bound
+  double bound = kInf;          ///< the gap bound: gap plus (Estimate) the residual term
+  bool residual_floor = false;  ///< Estimate: the residual term has stopped falling and may stop the run
+};
+
+/// The stopping rule's decision.
+struct StopDecision {
+  StopReason reason = StopReason::NotRun;  ///< NotRun: go on
+  double target = 0.0;    ///< tolerance·max(1, |cᵀx|), what the gap was compared with
+  bool certify = false;   ///< Estimate, going on: the complementarity is within the tolerance and
+                          ///< only the residual term is not, so an exact dual correction may close it
+  bool stop() const { return reason != StopReason::NotRun; }
+};
+
+/// The one stopping rule of both loops (docs/design.md §4), given the iterate's measures.
+/// BarrierParameter and Certified: stop when the gap is <= tolerance·max(1, |cᵀx|) (B&V §11.2.2:
+/// m/t bounds cᵀx − p* at a centred point). Estimate: stop once the bound is within the residual
+/// allowance (kResidualSlack times that target) and the complementarity is no longer what limits
+/// it: below the target (GapBelowTolerance), or below the residual term bound − gap once that term
+/// has stopped falling (GapBelowResidualTerm; at the rounding floor of r it does not fall with the
+/// gap, so further iterations cannot lower the bound below it).
+StopDecision check_termination(const StopInput& in, double tolerance);
+
 /// v with 6 significant digits (the messages' numbers).
 std::string fmt(double v);
 

@@ -52,4 +52,10 @@ constexpr double kMaxMove = 1e3;
 constexpr double kCollapse = 0.05;
 constexpr double kDamping = 1e-14;
 
+// The residual term counts one variable at full weight, a pessimistic estimate of
+// rᵀ(x − x*): it may exceed the tolerance by this factor (measured with the earlier
+// ‖r‖∞·‖x‖∞ term: the false optimum it guards against was 1e5 above it, the problem-set
+// lipschitz problem stalled 30 above).
+constexpr double kResidualSlack = 100.0;
+
 }  // namespace tsobs::synth::barrier
