@@ -6,20 +6,15 @@
 // observer problems block-diagonal: W_i meets only W_i) A_s and nb dense border columns.
 // Factorised as a whole, CHOLMOD's simplicial (up-looking) factorisation computes each border
 // row of L by a sparse triangular solve that reads all of L's columns: nb passes over the whole
-// factor per factorisation, through memory once L outgrows the cache (at r = 2048 of the
-// synthetic family CHOLMOD took 27 % of the solve and twice the time per rule and iteration of
-// r = 64). So CHOLMOD factorises A_s alone and the border is eliminated by its Schur complement:
+// factor per factorisation, through memory once L outgrows the cache. So CHOLMOD factorises A_s
+// alone and the border is eliminated by its Schur complement:
 //   Y = A_s⁻¹ B (one CHOLMOD solve with nb right-hand sides), S = E − Bᵀ Y (dense nb × nb,
 //   Eigen's LDLᵀ with symmetric pivoting), and A x = b is solved by u = A_s⁻¹ b_s,
 //   x_b = S⁻¹ (b_b − Bᵀ u), x_s = u − Y x_b.
 // Mathematically the factor of the whole matrix in the same order (border last); the sums are
-// formed in another order, and the refinement works against the assembled matrix either way.
-// Measured in the solve harness (minimum of repeated solves, same machine, same session):
-//   FJRM paper16 0.0141 → 0.0130 s, synthetic r = 16 / 64 / 256: 0.0121 → 0.0109,
-//   0.0553 → 0.0508, 0.313 → 0.272 s, same iterations and objectives to the printed digits;
-//   r = 2048: 5.06 → 4.10 s (42 iterations both). At r = 1024 and 4096 the last iterations,
-//   where the Newton matrix is ill-conditioned beyond 1/u (see kCollapse), take other steps:
-//   31 → 38 and 45 → 49 iterations, 1.61 → 1.61 s and 11.9 → 10.6 s.
+// formed in another order, and the refinement works against the assembled matrix either way
+// (where the Newton matrix is ill-conditioned beyond 1/u, see kCollapse, that other order takes
+// other steps). The timings: benchmarks/results/barrier-notes.md.
 // Not used when the border is more than a quarter of the variables (fjrm z2, the reduced
 // formulation: there the whole matrix is nearly dense and small).
 

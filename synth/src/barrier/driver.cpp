@@ -1,6 +1,7 @@
-// Structured log-barrier backend "barrier" (DESIGN.md §4): interior-point path following on the
-// LMI problem of lmi.hpp, with the Newton matrix assembled sparse and factorised by CHOLMOD.
-// Two algorithms share the structured machinery (SolverSettings::algorithm):
+// Structured log-barrier backend "barrier" (docs/design.md §4): interior-point path following on
+// the LMI problem of lmi.hpp, with the Newton matrix assembled sparse and factorised by CHOLMOD.
+// This file is the driver: phase 1 and phase 2, and the result. Two methods share the structured
+// machinery (SolverSettings::algorithm):
 //
 // "primal" — the primal log-barrier method of Boyd & Vandenberghe 2004, ch. 11. Follows the
 // central path of
@@ -22,54 +23,40 @@
 // that near the optimum, where Z⁻¹ ~ 1/μ, B dx = rhs still means dual feasibility of the step
 // up to rounding relative to those factors (gram_kernel; the first iteration of a phase, which
 // reuses the barrier Hessian, is the exception, harmless at the starting μ0; so is a damped
-// direction, kCollapse, which solves B dx = rhs only approximately). Stopping rule: the gap
-// Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) — or below the effect of the dual
-// residual, once that has stopped falling — with the dual residual
+// direction, kCollapse, which solves B dx = rhs only approximately). Stopping rule
+// (check_termination): the gap Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) — or
+// below the effect of the dual residual, once that has stopped falling — with the dual residual
 // r = c + Σ_k tr(F_k· X_k) − w_l + w_u small enough that its effect, estimated as
-// max_j |r_j|·max(1, |x_j|), is below 100·tolerance·max(1, |cᵀx|) (details at follow_path_pd). A stall
-// close to that returns the best point as Feasible with its gap bound; a stall far from it
-// restarts with the primal method. Where the affine step collapses (< kCollapse of the way to the
-// boundary), the direction is recomputed from a damped factor of the Newton matrix (kDamping).
-// Why it is the default: on the lipschitz max-beta family (n = 6, p = 2) the primal method's
-// Newton steps grow with the rule count — its central path crawls as the gains approach their
-// bound κ_W (111 / 383 steps at r = 16 / 64, ~440 at r = 256 even with μ = 3–5) — while the
-// primal–dual one takes 18 / 22 / 29 / 29 / 45 / 54 iterations at r = 16 / 64 / 256 / 512 /
-// 2048 / 4096 (benchmark of 5a18561, synthetic family, κ_W = 10) for the same optimum, each
-// iteration costing about one structured assembly; r = 1024 took 61 there, on a rounding floor
-// of the dual residual (u·|B|·|dx| summed over the rules in the rows of P, with B ~ 1/μ on the
-// active blocks and dx large along the flat optimal face of P), 31 with the complementarity rule
-// and the damped direction (kCollapse), and r = 2048 / 4096 42 / 45.
-// The primal method stays available ("primal"): its m/t needs no dual residual, and it is the
-// fallback when the primal–dual run fails far from the tolerance.
+// max_j |r_j|·max(1, |x_j|), is below 100·tolerance·max(1, |cᵀx|). A stall close to that returns
+// the best point as Feasible with its gap bound; a stall far from it restarts with the primal
+// method. Where the affine step collapses (< kCollapse of the way to the boundary), the direction
+// is recomputed from a damped factor of the Newton matrix (kDamping).
+// Why it is the default: the primal method's Newton steps grow with the rule count — its central
+// path crawls as the gains approach their bound κ_W — while the primal–dual iterations stay
+// nearly flat, each costing about one structured assembly, for the same optimum (numbers in
+// benchmarks/results/barrier-notes.md). The primal method stays available ("primal"): its m/t
+// needs no dual residual, and it is the fallback when the primal–dual run fails far from the
+// tolerance.
 //
-// Phase 1 (B&V §11.4.1), with the chosen algorithm, finds a strictly feasible start: minimise s
+// Phase 1 (B&V §11.4.1), with the chosen method, finds a strictly feasible start: minimise s
 // subject to M_k(x) − sI ⪯ −εI, from x0 (settings.x0 or 0, pushed inside the bounds) and
 // s0 = max_k λ_max(M_k(x0)) + ε + max(1, 0.1|·|). It stops as soon as x is strictly feasible
 // with a margin relative to s: s < 0, or Z_k(x) ≻ s·I for every block (feasible_without_s). Its
-// optimum obeys
-// s* >= s − gap (m₁/t for primal; for primal–dual the gap Σ tr(X'Z) of an exactly dual-feasible
-// correction X' of X, Barrier::certified_gap — its gap estimate only decides when to compute it);
-// when that lower bound is > 0, or phase 1 has converged with s >= 0, no point has
-// margin ε: Infeasible, with s* in the message, and worst_lambda_max (>= s* − ε) at the
+// optimum obeys s* >= s − gap (m₁/t for primal; for primal–dual the gap Σ tr(X'Z) of an exactly
+// dual-feasible correction X' of X, Barrier::certified_gap — its gap estimate only decides when
+// to compute it); when that lower bound is > 0, or phase 1 has converged with s >= 0, no point
+// has margin ε: Infeasible, with s* in the message, and worst_lambda_max (>= s* − ε) at the
 // returned least-infeasible x.
 //
-// Structure. Block k touches a subset of v_k variables (P touches every rule block, W_i only
-// the blocks of rule i): its Newton-matrix contribution is a dense v_k × v_k matrix on that
-// subset, and the Newton matrix is the sparse union of these (an arrowhead: the shared P, γ are
-// a dense border, the per-rule W_i diagonal blocks). The pattern is fixed, so CHOLMOD analyses
-// it once per phase and factorises numerically at each Newton step; where there is such a dense
-// border, CHOLMOD factorises the rest and the border is eliminated by its small dense Schur
-// complement (CholmodSystem, "The dense border"). A block's contribution
-// costs O(v_k·nnz(F)·n_k) to form G_kj = Z_k⁻¹ F_kj (and X_k F_kj) and 2 v_k² n_k² for
-// [tr(G_ki G_kj)] (one GEMM) — never the O(v_k² n_k³) of forming Z⁻¹F_iZ⁻¹ — so the cost of a
-// Newton step is linear in the number of rules.
+// The Newton matrix's structure and cost: newton_matrix.hpp; its factorisation: linear_system.hpp
+// and border.hpp.
 //
 // Unboundedness: cᵀx below −1e12(1 + ‖c‖) or ‖x‖∞ above 1e15 along the iterates → Unbounded;
 // a variable no block sees, with c pushing it to an infinite bound, is reported up front.
 // Bilinear terms (the α·P of max-alpha) make the problem non-convex: the backend returns
 // NumericalError with the message "barrier backend: affine problems only; use ipopt for
 // max-alpha" rather than throwing, because the problem itself is valid input — it is the call
-// that cannot be served (STYLE.md: outcome of the call ≠ bad input).
+// that cannot be served (an outcome of the call, not bad input).
 // iterations = Newton steps (primal) or primal–dual iterations, phase 1 included.
 
 #include "../backends.hpp"

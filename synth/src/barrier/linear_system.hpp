@@ -19,10 +19,9 @@ namespace tsobs::synth::barrier {
 /// border's Schur complement, DenseBorder).
 /// Storage: the matrix permuted by CHOLMOD's fill-reducing order P (chosen once, on the
 /// pattern; with a border, the order of the rest followed by the border), upper triangle,
-/// analysed in natural order. cholmod_factorize then reads it as it is;
-/// with the lower triangle in original order it transposes and permutes it on every
-/// factorisation (cholmod_ptranspose: 4 % of the FJRM solve). position(), solve() and
-/// multiply() take original indices.
+/// analysed in natural order. cholmod_factorize then reads it as it is; with the lower triangle
+/// in original order it would transpose and permute it on every factorisation
+/// (cholmod_ptranspose). position(), solve() and multiply() take original indices.
 class LinearSystem {
  public:
   /// rows_of_col[j]: the rows i >= j of column j of the lower triangle, ascending.
@@ -38,8 +37,7 @@ class LinearSystem {
   /// position(vars[a], vars[q]) for every pair q <= a of every variable set, in the order
   /// a = 0, 1, …, q = 0 … a (index a(a+1)/2 + q), found column by column of the stored matrix: a
   /// column's rows are scattered into a dense map once, and every pair whose larger permuted
-  /// index is that column is read from it — O(nnz + Σ v²), no search. (As one binary search per
-  /// pair, the Barrier constructor's lookups took about 4 % of the FJRM solve.)
+  /// index is that column is read from it — O(nnz + Σ v²), no search per pair.
   std::vector<std::vector<int>> pair_positions(const std::vector<const std::vector<int>*>& sets) const;
   /// Numeric factorisation; false when the matrix is not (numerically) positive definite.
   /// CHOLMOD's simplicial factor is LDLᵀ: like it, this fails only on a zero pivot (a rounding-

@@ -220,9 +220,8 @@ void NewtonMatrix::pd_kernel(const IBlock& b, int count, const Mat& left, const 
   // k_.h is symmetric (tr(F_i L F_j R) = tr(F_j L F_i R) for symmetric L, R): only its lower
   // triangle is formed and read.
   k_.h.resize(count, count);
-  // A sum over the coefficients' row supports needs ~4x fewer products on the FJRM rule blocks
-  // (7 % fewer instructions in all), but its different rounding sent the fjrm-z2 row from
-  // optimal in 20 iterations to a stall at 47 (benchmark of 2013ecf): the GEMM stays.
+  // A GEMM, not a sum over the coefficients' row supports: that sum needs fewer products, but its
+  // different rounding turns converging runs into stalls.
   k_.h.triangularView<Eigen::Lower>() = Y.transpose() * GT;  // half the GEMM
 }
 
@@ -251,7 +250,7 @@ void NewtonMatrix::gram_kernel(const IBlock& b, int count, const BlockFactors& f
     }
     // L⁻¹ F R = Σ_s (L⁻¹ e_s)(Rᵀ g_s)ᵀ + (L⁻¹ g_s)(e_sᵀ R): two outer products per term,
     // as plain loops over contiguous columns (Li, Rᵀ column-major; Eigen's expression
-    // overhead at n = 6–12 cost more than the arithmetic).
+    // overhead at n = 6–12 costs more than the arithmetic).
     double* h = H.col(i).data();
     std::fill(h, h + static_cast<std::size_t>(n) * n, 0.0);
     double* u = k_.u.data();
@@ -279,8 +278,8 @@ void NewtonMatrix::gram_kernel(const IBlock& b, int count, const BlockFactors& f
     }
   }
   if (!k_.dense_vars.empty()) {
-    // An explicit L⁻¹ and a GEMM, not a triangular solve: Eigen's TRSM at n = 8–12 took a
-    // quarter of the FJRM solve.
+    // An explicit L⁻¹ and a GEMM, not a triangular solve: at n = 8–12 Eigen's TRSM costs far
+    // more.
     const Eigen::Index cols = static_cast<Eigen::Index>(n) * static_cast<Eigen::Index>(k_.dense_vars.size());
     Eigen::Map<Mat> K(k_.gt_buf.data(), n, cols);
     Eigen::Map<Mat> LK(k_.gt_buf.data() + static_cast<std::size_t>(n) * cols, n, cols);

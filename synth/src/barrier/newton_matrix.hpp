@@ -89,20 +89,16 @@ class NewtonMatrix {
   /// optimum Z⁻¹ has entries ~1/μ, and that product sums terms of that size to get the O(1) part
   /// of B — absolute error u/μ, the same order as B's small eigenvalues. As a Gram matrix B is
   /// formed from factors whose rounding is relative to |L⁻¹||F_i||R|, positive semidefinite up to
-  /// the rounding of one product. Measured on the benchmark's lipschitz family (f8601ad →
-  /// 5a18561): r = 128 / 256 / 512 / 4096 took 29 / 66 / 38 / 67 iterations with the product form
-  /// and 25 / 29 / 29 / 54 with this one; r = 1024 and 2048 went from stalls ("feasible" at 69 and
-  /// 82) to optimal at 61 and 45; same optima. Barrier::pd_direction forms X dZ Z⁻¹ from the same
-  /// factors.
+  /// the rounding of one product: fewer iterations, and no stalls at large r, for the same optima.
+  /// Barrier::pd_direction forms X dZ Z⁻¹ from the same factors.
   void gram_kernel(const IBlock& b, int count, const BlockFactors& f);
 
   /// The kernels' scratch and output.
   struct Kernels {
     // Eigen's alignment (not malloc's 16 bytes): the kernels map these buffers as matrices, and
     // Eigen's vectorised products and reductions split their loops at the first aligned element,
-    // so with malloc's alignment the rounding, and with it the iterates, depended on where the
-    // heap happened to put them (measured: an unrelated change of allocations moved the gap
-    // estimate of the FJRM row in its 4th digit at the end of the path).
+    // so with malloc's alignment the rounding, and with it the iterates, would depend on where
+    // the heap happens to put them.
     std::vector<double, Eigen::aligned_allocator<double>> g_buf;
     std::vector<double, Eigen::aligned_allocator<double>> gt_buf;
     Mat S;                        ///< block_kernel: Z⁻¹

@@ -187,9 +187,9 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     if (after_center) {
       // A claim from the gap (phase 1: "no strictly feasible point") needs a true bound, and
       // `bound` is one only when r = 0: its residual term assumes x* near x, which fails far from
-      // the optimum. Measured: a least-norm gain problem, feasible with ‖W‖ ~ 1e3, was declared
-      // infeasible after one iteration from x = 0 (s − bound = 22.9 > 0). So a claim is made
-      // only if it survives the gap of an exactly dual-feasible correction (certified_gap).
+      // the optimum (a feasible problem with large gains would be declared infeasible from x = 0).
+      // So a claim is made only if it survives the gap of an exactly dual-feasible correction
+      // (certified_gap).
       std::string msg = after_center(bar.x(), bound);
       if (!msg.empty()) {
         const double cert = bar.certified_gap();
@@ -204,9 +204,9 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
       }
     }
     // The residual term has stopped falling when it is at least half what it was one iteration
-    // earlier. Measured at r = 1024 (synthetic): bound 5.5e-7 after 45 iterations, against
-    // 9.3e-7 after 61 when the complementarity alone had to reach 1e-8. The residual branch is
-    // not taken in phase 1 (stop_after_step: there "converged" means no feasible point was
+    // earlier; then the complementarity need not go below the tolerance, which it reaches only
+    // many iterations later, if at all, at a larger bound. The residual branch is not taken in
+    // phase 1 (stop_after_step: there "converged" means no feasible point was
     // reached) nor right after a damped step (kCollapse), whose residual δ·dx is spread over many
     // variables, where the max-based residual term underestimates its effect.
     const double res_term = bound - gap;
@@ -271,10 +271,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
       if (bar.damp_factor() && bar.pd_direction(0.0, nullptr)) {
         bar.max_steps(ap, ad, 1.0 / kTau);
         // Kept only if it goes further and the dual residual it leaves (B dx − rhs, weighted as
-        // in the gap estimate) is within what the stopping rule accepts: measured on the
-        // unit-test lipschitz family at r = 256 (κ_W = 1e4, gains near 1e4), damped directions
-        // with 1.5e-5 there (1500·target) took the run from optimal in 43 iterations to a stall
-        // at a gap estimate of 1.3e-5; on the synthetic r = 1024 row they leave 9.5e-7 (70·target).
+        // in the gap estimate) is within what the stopping rule accepts: damped directions that
+        // leave more, with the gains near κ_W, turn a converging run into a stall.
         const double e = bar.direction_residual_term();
         if (run.settings.verbose)
           std::fprintf(stderr, "barrier %s (primal-dual):   damped affine direction: steps %.3e %.3e (plain %.3e %.3e), residual term %.3e\n",
@@ -299,9 +297,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     bar.max_steps(ap, ad, 1.0 / kTau);
     // Safeguard of the corrector (Mehrotra 1992 §7; Gondzio 1996; SDPT3 does the same): the
     // second-order term is a guess from the affine direction, and far from the central path it can
-    // point almost straight out of the cone. On the lipschitz family at r = 256 that gave
-    // corrector steps of 1e-8–1e-4 against affine steps of 1e-3–1e-1, for 70 iterations at a
-    // nearly constant gap. When the corrected step is less than half the affine one, the plain
+    // point almost straight out of the cone, for tiny steps at a nearly constant gap. When the
+    // corrected step is less than half the affine one, the plain
     // centred direction (same σμ, no second-order term) is taken instead if it goes further.
     if (std::min(ap, ad) < 0.5 * std::min({1.0, ap_aff, ad_aff})) {
       const double ap_c = ap, ad_c = ad;

@@ -94,20 +94,16 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
 /// The run uses  bound = Σ tr(XZ) + Σ w·slack + max_j |r_j|·max(1, |x_j|) (residual_term), a
 /// bound when r = 0 and an estimate otherwise: the residual term counts one variable at full
 /// weight, each residual paired with its own variable (a sum over all of them would ask for
-/// residuals below the rounding of r itself). Until 2026-12 it was ‖r‖∞·max(1, ‖x‖∞), which
-/// pairs the residual of a size-1 variable with a gain near its bound 1e4: on the fjrm-z2 row
-/// that put the stop on a knife edge (bound 1.48e-5 against the limit 1.76e-5 with the residual
-/// at its rounding floor 1.5e-9), and a change of rounding (another kernel, -march=native) turned
-/// 20 iterations into a 42-iteration stall at the same objective. It stops when
-/// bound <= 100·tolerance·s, s = max(1, |cᵀx|), and the gap Σ tr(XZ) + Σ w·slack is at most
-/// max(tolerance·s, bound − gap): once the gap is below the residual term, which at the
-/// residual's rounding floor does not fall with it, more iterations cannot lower the bound (that
-/// second branch only in phase 2, with the term at least half its previous value and the last step
-/// not damped). When
-/// only the residual term is too large it first tries an exact dual correction
-/// (Barrier::certified_gap). A plain relative residual test is not enough: with P or the gains
-/// near 1e4 a residual of 1e-8 moved the claimed optimum by 6e-6 relative on a reduced
-/// lipschitz problem (residual term 5e-3: rejected here).
+/// residuals below the rounding of r itself; ‖r‖∞·max(1, ‖x‖∞) would pair the residual of a
+/// size-1 variable with a gain near its bound, and put the stop on a knife edge where the residual
+/// is at its rounding floor). It stops (check_termination) when bound <= 100·tolerance·s,
+/// s = max(1, |cᵀx|), and the gap Σ tr(XZ) + Σ w·slack is at most max(tolerance·s, bound − gap):
+/// once the gap is below the residual term, which at the residual's rounding floor does not fall
+/// with it, more iterations cannot lower the bound (that second branch only in phase 2, with the
+/// term at least half its previous value and the last step not damped). When only the residual
+/// term is too large it first tries an exact dual correction (Barrier::certified_gap). A plain
+/// relative residual test is not enough: with P or the gains near 1e4 a small relative residual
+/// still moves the claimed optimum far beyond the tolerance.
 /// The run reports Stalled when neither the gap nor ‖r‖∞ has dropped by 10 % in 15
 /// iterations, or the steps vanish; the backend then finishes with the primal method.
 PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,

@@ -20,7 +20,7 @@ struct Entry {
 /// The entries of a block's coefficient matrices, one list per local variable, stored in one
 /// contiguous array per block: every pass over the blocks (dual residual, directions, Newton
 /// matrix, update) reads all lists of a block in turn, and with one heap vector per list those
-/// reads were scattered over the heap.
+/// reads would be scattered over the heap.
 class EntryLists {
  public:
   EntryLists() = default;

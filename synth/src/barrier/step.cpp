@@ -292,9 +292,8 @@ void Barrier::max_steps(double& ap, double& ad, double cap) {
   }
   // Blocks in the order of the steps they limited in the previous call, smallest first: the
   // blocks that limit a step tend to limit the next one, and once ap (ad) is down to their
-  // value the others pass with one Cholesky test. On the FJRM row this cut the eigenvalue
-  // problems per solve from 457 to 163 (each costs several Choleskys of the block) and the
-  // solve time by 7 %; the steps are the same minimum over the blocks.
+  // value the others pass with one Cholesky test (each eigenvalue problem costs several
+  // Choleskys of the block); the steps are the same minimum over the blocks.
   primal_order_.sort(ip_.blocks.size());
   for (int k : primal_order_.order) {
     const BlockPoint& p = pt_.block(k);

@@ -82,7 +82,7 @@ class Barrier {
   /// (X = μ0 Z⁻¹, w = μ0/slack) B is exactly μ0 times the barrier Hessian H at t = 0, and p is
   /// that barrier's gradient — both of which derivatives(0) + factorize() (initial_t) have just
   /// formed and factorised. So the factor of H is kept and pd_direction divides by μ0; this
-  /// saves one assembly per phase (2 of ~23 on the FJRM row). Call only when that factorisation
+  /// saves one assembly per phase. Call only when that factorisation
   /// succeeded unregularised and nothing has been factorised since (factor_generation).
   void reuse_barrier_matrix(double mu0);
   /// Assembles the primal–dual Newton matrix B and the barrier gradient p
@@ -104,8 +104,8 @@ class Barrier {
   /// one the corrector reads, or to compare another direction with it — and puts it back.
   /// By exchanging storage, not copying: every caller computes a new direction next
   /// (pd_direction writes dx, dZ, dX and dw before it reads them) or exchanges this one back,
-  /// so the current direction's storage needs no content in between. At r = 2048 a copy was
-  /// one more pass over all blocks' dX and dZ per call, through memory.
+  /// so the current direction's storage needs no content in between, and a copy would be one
+  /// more pass over all blocks' dX and dZ per call, through memory at large r.
   void exchange_direction(Direction& d);
 
   /// Largest steps keeping Z ≻ 0 (primal) and X ≻ 0, w > 0 (dual), each capped at `cap` (the
@@ -113,8 +113,8 @@ class Barrier {
   /// they pass 1/kTau: beyond it the exact length does not matter).
   /// Why a cap: a block whose A + cap·D is positive definite (one Cholesky) cannot limit the step
   /// below cap (the α with A + αD ≻ 0 form an interval containing 0), so the eigenvalue problem
-  /// of max_step is solved only for the few blocks that limit it — it took a quarter of all
-  /// instructions when solved for every block.
+  /// of max_step is solved only for the few blocks that limit it (solved for every block, it
+  /// dominates the iteration).
   void max_steps(double& ap, double& ad, double cap);
   /// Complementarity after steps (ap, ad) along the current direction.
   double complementarity_after(double ap, double ad) const;

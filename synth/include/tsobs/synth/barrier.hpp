@@ -1,5 +1,5 @@
 #pragma once
-// The function the barrier backend minimises (DESIGN.md §4; Boyd & Vandenberghe 2004, ch. 11),
+// The function the barrier backend minimises (docs/design.md §4; Boyd & Vandenberghe 2004, ch. 11),
 // exposed for tests and diagnostics. For an affine Problem and a parameter t >= 0,
 //
 //   f_t(x) = t cᵀx − Σ_k log det(−M_k(x) − εI) − Σ_j [log(x_j − l_j) + log(u_j − x_j)]
