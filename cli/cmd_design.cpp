@@ -146,7 +146,7 @@ int run_design(const DesignCommand& opts) {
   solver.time_limit_s = o.time_limit;
   solver.tolerance = o.tolerance;
   solver.verbose = o.verbose;
-  solver.algorithm = o.algorithm;
+  synth::set_algorithm(solver, o.backend, o.algorithm);
   solver.validate();
   (void)synth::make_backend(o.backend);  // unknown backend: bad input before any work
   // Build once to reject a condition that lacks its data (structured without H/E, ...) early.
@@ -442,7 +442,9 @@ Runner add_design(CLI::App& app) {
                  "none | auto: balance the states by a power-of-2 diagonal scaling x = D x~ before solving "
                  "(exact for nominal, dmvt, structured; refused for lipschitz); the gains file is in the original "
                  "coordinates and certified there");
-  app.add_option("--algorithm", o->algorithm, "Backend algorithm (nlopt: LD_SLSQP | LD_MMA | LD_CCSAQ)");
+  app.add_option("--algorithm", o->algorithm,
+                 "Backend algorithm (barrier: primal-dual | primal; ipopt: monotone | adaptive; nlopt: LD_SLSQP | "
+                 "LD_MMA | LD_CCSAQ)");
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));

@@ -19,7 +19,8 @@
 // SDP's log-det barrier (get_bounds_info), and a returned optimum is accepted only when the
 // block multipliers are positive semidefinite (check_dual): the NLP is not convex and has
 // stationary points that are not LMI optima. mu_strategy is monotone by default, measured
-// better than adaptive on this formulation (kDefaultMuStrategy).
+// better than adaptive on this formulation (IpoptOptions::mu_strategy; the measurements are at
+// mu_strategy_name).
 
 #include "backends.hpp"
 #include "tsobs/synth/lmi.hpp"
@@ -60,8 +61,11 @@ constexpr int kMaxAttempts = 3;
 // iterations where monotone took 131; monotone was off once (caught by the multiplier check).
 // With the μ decrease below and the check, monotone matches the references to <= 1.5e-6 on
 // all 58 feasible problems, in <= 129 iterations. DESIGN.md §4 reports the opposite for a
-// formulation without the L_jj bounds, where μ has nothing to act on.
-constexpr const char* kDefaultMuStrategy = "monotone";
+// formulation without the L_jj bounds, where μ has nothing to act on. Hence IpoptOptions'
+// default Monotone.
+const char* mu_strategy_name(IpoptOptions::MuStrategy m) {
+  return m == IpoptOptions::MuStrategy::Monotone ? "monotone" : "adaptive";
+}
 
 // Ipopt treats |bound| >= 1e19 as infinite (nlp_lower_bound_inf / nlp_upper_bound_inf).
 constexpr double kIpoptInf = 1e20;
@@ -440,10 +444,7 @@ class IpoptBackend final : public Backend {
   SolveResult solve(const Problem& problem, const SolverSettings& settings) override {
     problem.validate();
     settings.validate();
-    const std::string mu = settings.algorithm.empty() ? kDefaultMuStrategy : settings.algorithm;
-    if (mu != "adaptive" && mu != "monotone")
-      throw std::invalid_argument("algorithm '" + settings.algorithm +
-                                  "' is not an ipopt mu_strategy (expected monotone or adaptive)");
+    const std::string mu = mu_strategy_name(settings.ipopt.mu_strategy);
     Vec x0;
     if (settings.x0.size() != 0) {
       if (settings.x0.size() != problem.num_vars())

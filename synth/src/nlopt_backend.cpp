@@ -102,13 +102,14 @@ constexpr double kMuStart = 1e-3;
 /// Exact rounds of phase 2 at most while the last iterate keeps ending outside the blocks.
 constexpr int kMaxRounds = 30;
 
-/// The algorithms this backend offers (SolverSettings::algorithm); empty = the default.
-nlopt::algorithm parse_algorithm(const std::string& name) {
-  if (name.empty() || name == "LD_SLSQP") return nlopt::LD_SLSQP;
-  if (name == "LD_MMA") return nlopt::LD_MMA;
-  if (name == "LD_CCSAQ") return nlopt::LD_CCSAQ;
-  throw std::invalid_argument("solver setting 'algorithm' for the nlopt backend must be LD_SLSQP, "
-                              "LD_MMA or LD_CCSAQ, got '" + name + "'");
+/// NLopt's algorithm of NloptOptions::algorithm (validated).
+nlopt::algorithm algorithm_of(NloptOptions::Algorithm a) {
+  switch (a) {
+    case NloptOptions::Algorithm::LD_SLSQP: return nlopt::LD_SLSQP;
+    case NloptOptions::Algorithm::LD_MMA: return nlopt::LD_MMA;
+    case NloptOptions::Algorithm::LD_CCSAQ: return nlopt::LD_CCSAQ;
+  }
+  return nlopt::LD_SLSQP;
 }
 
 std::string result_name(nlopt::result r) {
@@ -666,7 +667,7 @@ SolveResult NloptBackend::solve(const Problem& problem, const SolverSettings& se
   const auto t0 = Clock::now();
   problem.validate();
   settings.validate();
-  const nlopt::algorithm algo = parse_algorithm(settings.algorithm);
+  const nlopt::algorithm algo = algorithm_of(settings.nlopt.algorithm);
   const int n = problem.num_vars();
   if (settings.x0.size() != 0 && settings.x0.size() != n)
     throw std::invalid_argument("solver setting 'x0' has " + std::to_string(settings.x0.size()) +

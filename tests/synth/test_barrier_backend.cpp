@@ -46,7 +46,7 @@ Variable var(const std::string& n, double lo = -kInf, double hi = kInf) {
 }
 
 SolveResult run(const Problem& p, const std::string& algorithm, SolverSettings s = {}) {
-  s.algorithm = algorithm;
+  set_algorithm(s, "barrier", algorithm);
   return make_backend("barrier")->solve(p, s);
 }
 
@@ -334,13 +334,94 @@ TEST_CASE("barrier: limits and bad input", "[unit][barrier][badinput]") {
     CHECK_THROWS_AS(run(hyperbola_problem(), algo, s), std::invalid_argument);
   }
   SECTION("an algorithm name the barrier does not have") {
-    CHECK_THROWS_WITH(run(hyperbola_problem(), "LD_MMA"), Contains("algorithm"));
+    CHECK_THROWS_WITH(run(hyperbola_problem(), "LD_MMA"), Contains("--algorithm") && Contains("primal-dual or primal"));
   }
   SECTION("an invalid problem") {
     Problem p = hyperbola_problem();
     p.c = Vec::Zero(1);
     CHECK_THROWS_AS(run(p, algo), std::invalid_argument);
   }
+}
+
+TEST_CASE("solver settings: the backends' options validate their defaults and name a bad field",
+          "[unit][barrier][badinput]") {
+  CHECK_NOTHROW(SolverSettings{}.validate());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  // Every real field: NaN and a value just outside its documented range are refused by name.
+  struct RealCase {
+    const char* field;
+    double BarrierOptions::*member;
+    double outside;
+  };
+  const RealCase reals[] = {
+      {"mu", &BarrierOptions::mu, 1.0},
+      {"newton_tolerance", &BarrierOptions::newton_tolerance, 0.0},
+      {"decrement_floor", &BarrierOptions::decrement_floor, 1.0},
+      {"armijo", &BarrierOptions::armijo, 0.5},
+      {"backtrack", &BarrierOptions::backtrack, 1.0},
+      {"tau", &BarrierOptions::tau, 1.0},
+      {"residual_slack", &BarrierOptions::residual_slack, 0.5},
+      {"collapse", &BarrierOptions::collapse, -0.01},
+      {"damping", &BarrierOptions::damping, 0.0},
+      {"min_step", &BarrierOptions::min_step, 0.0},
+      {"max_move", &BarrierOptions::max_move, kInf},
+      {"unbounded", &BarrierOptions::unbounded, 0.0},
+      {"diverged", &BarrierOptions::diverged, -1.0},
+      {"border_density", &BarrierOptions::border_density, 1.5},
+  };
+  for (const RealCase& c : reals) {
+    const std::string name = std::string("BarrierOptions::") + c.field;
+    INFO(name);
+    for (const double v : {nan, c.outside}) {
+      SolverSettings s;
+      s.barrier.*c.member = v;
+      CHECK_THROWS_WITH(s.validate(), Contains(name));
+    }
+  }
+  struct IntCase {
+    const char* field;
+    int BarrierOptions::*member;
+    int outside;
+  };
+  const IntCase ints[] = {{"stall_iterations", &BarrierOptions::stall_iterations, 0},
+                          {"certify_attempts", &BarrierOptions::certify_attempts, -1},
+                          {"border_max", &BarrierOptions::border_max, -1},
+                          {"refinement_steps", &BarrierOptions::refinement_steps, -1}};
+  for (const IntCase& c : ints) {
+    const std::string name = std::string("BarrierOptions::") + c.field;
+    INFO(name);
+    BarrierOptions o;
+    o.*c.member = c.outside;
+    CHECK_THROWS_WITH(o.validate(), Contains(name));
+  }
+  BarrierOptions o;
+  o.method = static_cast<BarrierOptions::Method>(5);  // not an enumerator
+  CHECK_THROWS_WITH(o.validate(), Contains("BarrierOptions::method"));
+  IpoptOptions io;
+  io.mu_strategy = static_cast<IpoptOptions::MuStrategy>(5);
+  CHECK_THROWS_WITH(io.validate(), Contains("IpoptOptions::mu_strategy"));
+  // The barrier refuses bad options before any work, as bad input.
+  SolverSettings bad;
+  bad.barrier.tau = 1.0;
+  CHECK_THROWS_WITH(make_backend("barrier")->solve(hyperbola_problem(), bad), Contains("BarrierOptions::tau"));
+}
+
+TEST_CASE("solver settings: set_algorithm names --algorithm and the values of the backend", "[unit][barrier][badinput]") {
+  SolverSettings s;
+  set_algorithm(s, "barrier", "primal");
+  CHECK(s.barrier.method == BarrierOptions::Method::Primal);
+  set_algorithm(s, "barrier", "");  // empty: the settings as they are
+  CHECK(s.barrier.method == BarrierOptions::Method::Primal);
+  set_algorithm(s, "barrier", "primal-dual");
+  CHECK(s.barrier.method == BarrierOptions::Method::PrimalDual);
+  set_algorithm(s, "ipopt", "adaptive");
+  CHECK(s.ipopt.mu_strategy == IpoptOptions::MuStrategy::Adaptive);
+  set_algorithm(s, "nlopt", "LD_MMA");
+  CHECK(s.nlopt.algorithm == NloptOptions::Algorithm::LD_MMA);
+  CHECK_THROWS_WITH(set_algorithm(s, "ipopt", "LD_MMA"), Contains("--algorithm") && Contains("monotone or adaptive"));
+  CHECK_THROWS_WITH(set_algorithm(s, "barrier", "monotone"), Contains("--algorithm") && Contains("primal-dual or primal"));
+  CHECK_THROWS_WITH(set_algorithm(s, "cplex", "primal"), Contains("cplex"));
+  CHECK_THROWS_AS(set_algorithm(s, "nlopt", "ld_mma"), std::invalid_argument);  // names are exact
 }
 
 TEST_CASE("barrier: the result says not run until it ran", "[unit][barrier]") {
@@ -605,7 +686,7 @@ FamilyRun solve_family(int rules, bool default_x0, const std::string& algorithm 
   FamilyRun fr;
   fr.formulation = build_formulation(m, ds);
   SolverSettings s;
-  s.algorithm = algorithm;
+  set_algorithm(s, "barrier", algorithm);
   s.tolerance = tolerance;
   if (default_x0) s.x0 = default_start(fr.formulation, ds);
   fr.result = make_backend("barrier")->solve(fr.formulation.problem, s);

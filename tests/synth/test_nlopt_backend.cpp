@@ -123,7 +123,7 @@ Problem bilinear_problem() {
 SolveResult solve(const Problem& p, const std::string& algorithm = "", Vec x0 = Vec()) {
   auto backend = make_backend("nlopt");
   SolverSettings s;
-  s.algorithm = algorithm;
+  set_algorithm(s, "nlopt", algorithm);
   s.x0 = std::move(x0);
   return backend->solve(p, s);
 }
@@ -289,9 +289,11 @@ TEST_CASE("nlopt backend: bad input throws naming the setting", "[unit][nlopt][b
   auto backend = make_backend("nlopt");
   const Problem p = diag_problem({1.0, 2.0});
   SolverSettings s;
-  s.algorithm = "LN_COBYLA";
-  CHECK_THROWS_WITH(backend->solve(p, s), Catch::Contains("algorithm"));
-  s.algorithm = "";
+  // An algorithm NLopt has but this backend does not offer: refused by name, listing the three.
+  CHECK_THROWS_WITH(set_algorithm(s, "nlopt", "LN_COBYLA"), Catch::Contains("--algorithm") && Catch::Contains("LD_CCSAQ"));
+  s.nlopt.algorithm = static_cast<NloptOptions::Algorithm>(7);  // not an enumerator
+  CHECK_THROWS_WITH(backend->solve(p, s), Catch::Contains("NloptOptions::algorithm"));
+  s.nlopt = NloptOptions{};
   s.x0 = Vec::Zero(3);
   CHECK_THROWS_WITH(backend->solve(p, s), Catch::Contains("x0"));
   s.x0 = Vec();

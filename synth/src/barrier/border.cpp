@@ -3,16 +3,8 @@
 #include <new>
 
 namespace tsobs::synth::barrier {
-namespace {
 
-/// A border variable shares a block with at least this fraction of all variables.
-constexpr double kBorderDensity = 0.5;
-/// At most this many border variables (S is dense).
-constexpr int kBorderMax = 64;
-
-}  // namespace
-
-std::vector<int> dense_border(const std::vector<std::vector<int>>& lower, int n) {
+std::vector<int> dense_border(const std::vector<std::vector<int>>& lower, int n, double density, int max_size) {
   std::vector<int> degree(n, 0);
   for (int j = 0; j < n; ++j)
     for (int i : lower[j]) {
@@ -21,8 +13,8 @@ std::vector<int> dense_border(const std::vector<std::vector<int>>& lower, int n)
     }
   std::vector<int> border;
   for (int j = 0; j < n; ++j)
-    if (degree[j] >= kBorderDensity * n) border.push_back(j);
-  if (static_cast<int>(border.size()) > kBorderMax || 4 * static_cast<int>(border.size()) > n) return {};
+    if (degree[j] >= density * n) border.push_back(j);
+  if (static_cast<int>(border.size()) > max_size || 4 * static_cast<int>(border.size()) > n) return {};
   return border;
 }
 

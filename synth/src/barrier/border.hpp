@@ -13,8 +13,8 @@
 //   x_b = S⁻¹ (b_b − Bᵀ u), x_s = u − Y x_b.
 // Mathematically the factor of the whole matrix in the same order (border last); the sums are
 // formed in another order, and the refinement works against the assembled matrix either way
-// (where the Newton matrix is ill-conditioned beyond 1/u, see kCollapse, that other order takes
-// other steps). The timings: benchmarks/results/barrier-notes.md.
+// (where the Newton matrix is ill-conditioned beyond 1/u, see BarrierOptions::collapse, that
+// other order takes other steps). The timings: benchmarks/results/barrier-notes.md.
 // Not used when the border is more than a quarter of the variables (fjrm z2, the reduced
 // formulation: there the whole matrix is nearly dense and small).
 
@@ -27,8 +27,9 @@
 namespace tsobs::synth::barrier {
 
 /// The dense border variables (ascending) of the pattern `lower` (lower[j]: rows i >= j of
-/// column j) of size n, or none when there is no such (small) border.
-std::vector<int> dense_border(const std::vector<std::vector<int>>& lower, int n);
+/// column j) of size n: those sharing a block with at least density·n variables; none when they
+/// are more than max_size or a quarter of all (BarrierOptions::border_density, border_max).
+std::vector<int> dense_border(const std::vector<std::vector<int>>& lower, int n, double density, int max_size);
 
 /// The border's Schur complement, for a matrix stored permuted (sparse part first, border
 /// last) as its upper triangle, whose sparse part A_s is factorised by CHOLMOD.

@@ -1,7 +1,7 @@
 // Structured log-barrier backend "barrier" (docs/design.md §4): interior-point path following on
 // the LMI problem of lmi.hpp, with the Newton matrix assembled sparse and factorised by CHOLMOD.
 // This file is the driver: phase 1 and phase 2, and the result. Two methods share the structured
-// machinery (SolverSettings::algorithm):
+// machinery (BarrierOptions::method, as the command line names them):
 //
 // "primal" — the primal log-barrier method of Boyd & Vandenberghe 2004, ch. 11. Follows the
 // central path of
@@ -23,14 +23,15 @@
 // that near the optimum, where Z⁻¹ ~ 1/μ, B dx = rhs still means dual feasibility of the step
 // up to rounding relative to those factors (gram_kernel; the first iteration of a phase, which
 // reuses the barrier Hessian, is the exception, harmless at the starting μ0; so is a damped
-// direction, kCollapse, which solves B dx = rhs only approximately). Stopping rule
-// (check_termination): the gap Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) — or
+// direction (BarrierOptions::collapse), which solves B dx = rhs only approximately). Stopping
+// rule (check_termination): the gap Σ_k tr(X_k Z_k) + Σ w·slack <= tolerance·max(1, |cᵀx|) — or
 // below the effect of the dual residual, once that has stopped falling — with the dual residual
 // r = c + Σ_k tr(F_k· X_k) − w_l + w_u small enough that its effect, estimated as
 // max_j |r_j|·max(1, |x_j|), is below 100·tolerance·max(1, |cᵀx|). A stall close to that returns
 // the best point as Feasible with its gap bound; a stall far from it restarts with the primal
-// method. Where the affine step collapses (< kCollapse of the way to the boundary), the direction
-// is recomputed from a damped factor of the Newton matrix (kDamping).
+// method. Where the affine step collapses (< BarrierOptions::collapse of the way to the
+// boundary), the direction is recomputed from a damped factor of the Newton matrix
+// (BarrierOptions::damping).
 // Why it is the default: the primal method's Newton steps grow with the rule count — its central
 // path crawls as the gains approach their bound κ_W — while the primal–dual iterations stay
 // nearly flat, each costing about one structured assembly, for the same optimum (numbers in
@@ -51,7 +52,8 @@
 // The Newton matrix's structure and cost: newton_matrix.hpp; its factorisation: linear_system.hpp
 // and border.hpp.
 //
-// Unboundedness: cᵀx below −1e12(1 + ‖c‖) or ‖x‖∞ above 1e15 along the iterates → Unbounded;
+// Unboundedness: cᵀx below −unbounded·(1 + ‖c‖) or ‖x‖∞ above diverged (BarrierOptions, 1e12
+// and 1e15 by default) along the iterates → Unbounded;
 // a variable no block sees, with c pushing it to an infinite bound, is reported up front.
 // Bilinear terms (the α·P of max-alpha) make the problem non-convex: the backend returns
 // NumericalError with the message "barrier backend: affine problems only; use ipopt for
@@ -77,7 +79,7 @@ enum class BarrierCode : int {
   Converged = 0,            ///< gap bound below tolerance
   PhaseOneInfeasible = 1,   ///< phase-1 lower bound s* > 0
   NoStrictInterior = 2,     ///< phase 1 converged with s* >= 0 (within tolerance of 0)
-  Unbounded = 3,            ///< cᵀx below −1e12(1 + ‖c‖) or a variable diverges
+  Unbounded = 3,            ///< cᵀx below −unbounded·(1 + ‖c‖) or a variable diverges
   IterationLimit = 4,
   TimeLimit = 5,
   Stalled = 6,              ///< the line search found no decrease (rounding at large t)
@@ -176,10 +178,7 @@ class BarrierBackend final : public Backend {
     if (settings.x0.size() != 0 && settings.x0.size() != N)
       throw std::invalid_argument("x0 has " + std::to_string(settings.x0.size()) +
                                   " entries, the problem has " + std::to_string(N) + " variables");
-    if (!settings.algorithm.empty() && settings.algorithm != "primal" && settings.algorithm != "primal-dual")
-      throw std::invalid_argument("algorithm '" + settings.algorithm +
-                                  "' is not a barrier algorithm (expected primal or primal-dual)");
-    const bool primal_dual = settings.algorithm != "primal";
+    const bool primal_dual = settings.barrier.method == BarrierOptions::Method::PrimalDual;
     bool fell_back = false;
     // Primal–dual, finished by the primal method from its (strictly feasible) point when it
     // stalls: the primal stopping rule needs no dual residual.
@@ -247,7 +246,7 @@ class BarrierBackend final : public Backend {
       Vec c1 = Vec::Zero(nv + 1);
       c1(nv) = 1.0;
       const IProblem ip1 = build_internal(problem, to_int, x, true, c1);
-      Barrier bar1(ip1);
+      Barrier bar1(ip1, settings.barrier);
       Vec xi(nv + 1);
       for (int j = 0; j < N; ++j)
         if (to_int[j] >= 0) xi(to_int[j]) = x(j);
@@ -302,7 +301,7 @@ class BarrierBackend final : public Backend {
           return finish(res, x);
         case PathOutcome::Unbounded:
           set_status(res, SolveStatus::NumericalError, BarrierCode::Unbounded,
-                     "phase 1 diverged (a variable grew beyond 1e15) with s = " + fmt(bar1.x()(nv)));
+                     "phase 1 diverged (a variable grew beyond " + fmt(settings.barrier.diverged) + ") with s = " + fmt(bar1.x()(nv)));
           return finish(res, x);
         case PathOutcome::IterationLimit:
           set_status(res, SolveStatus::IterationLimit, BarrierCode::IterationLimit,
@@ -340,7 +339,7 @@ class BarrierBackend final : public Backend {
         xi(to_int[j]) = x(j);
       }
     const IProblem ip2 = build_internal(problem, to_int, x, false, c2);
-    Barrier bar2(ip2);
+    Barrier bar2(ip2, settings.barrier);
     if (!bar2.set_point(xi)) {
       set_status(res, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
                  "the phase-1 point is not strictly feasible for phase 2 (rounding)");

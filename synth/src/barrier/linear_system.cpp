@@ -9,11 +9,13 @@
 
 namespace tsobs::synth::barrier {
 
-LinearSystem::LinearSystem(int n, const std::vector<std::vector<int>>& rows_of_col) : n_(n) {
+LinearSystem::LinearSystem(int n, const std::vector<std::vector<int>>& rows_of_col, double border_density,
+                           int border_max)
+    : n_(n) {
   cholmod_start(&cm_);
   cm_.print = 0;  // failures are reported through our status, not printed
   try {
-    const std::vector<int> border = dense_border(rows_of_col, n);
+    const std::vector<int> border = dense_border(rows_of_col, n, border_density, border_max);
     const int nb = static_cast<int>(border.size());
     const int ns = n - nb;
     const std::vector<int> perm = nb == 0 ? fill_reducing_order(rows_of_col, n) : order_with_border_last(rows_of_col, border);

@@ -24,8 +24,9 @@ namespace tsobs::synth::barrier {
 /// (cholmod_ptranspose). position(), solve() and multiply() take original indices.
 class LinearSystem {
  public:
-  /// rows_of_col[j]: the rows i >= j of column j of the lower triangle, ascending.
-  LinearSystem(int n, const std::vector<std::vector<int>>& rows_of_col);
+  /// rows_of_col[j]: the rows i >= j of column j of the lower triangle, ascending; the dense
+  /// border as dense_border selects it with border_density and border_max.
+  LinearSystem(int n, const std::vector<std::vector<int>>& rows_of_col, double border_density, int border_max);
   LinearSystem(const LinearSystem&) = delete;
   LinearSystem& operator=(const LinearSystem&) = delete;
   ~LinearSystem();

@@ -1,7 +1,6 @@
 #include "newton_matrix.hpp"
 
 #include "refinement.hpp"
-#include "tuning.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -34,8 +33,12 @@ std::vector<std::vector<int>> hessian_pattern(const IProblem& ip) {
 
 }  // namespace
 
-NewtonMatrix::NewtonMatrix(const IProblem& ip)
-    : ip_(ip), sys_(ip.nv, hessian_pattern(ip)), hpos_(sys_.pair_positions(block_var_sets(ip))) {
+NewtonMatrix::NewtonMatrix(const IProblem& ip, const BarrierOptions& opt)
+    : ip_(ip),
+      damping_(opt.damping),
+      refinement_steps_(opt.refinement_steps),
+      sys_(ip.nv, hessian_pattern(ip), opt.border_density, opt.border_max),
+      hpos_(sys_.pair_positions(block_var_sets(ip))) {
   std::size_t scratch = 0;
   for (const IBlock& b : ip.blocks)
     scratch = std::max(scratch, static_cast<std::size_t>(b.size) * b.size * b.vars.size());
@@ -141,7 +144,7 @@ bool NewtonMatrix::damp_factor() {
   double top = 0.0;
   for (int j = 0; j < ip_.nv; ++j) top = std::max(top, vals[diag_pos_[j]]);
   if (!(top > 0.0)) return false;
-  const double delta = kDamping * top;
+  const double delta = damping_ * top;
   std::vector<double> diag(ip_.nv);
   for (int j = 0; j < ip_.nv; ++j) {
     diag[j] = vals[diag_pos_[j]];
@@ -162,7 +165,7 @@ bool NewtonMatrix::refactor() {
   return ok;
 }
 
-Vec NewtonMatrix::solve(const Vec& b) { return refined_solve(sys_, b); }
+Vec NewtonMatrix::solve(const Vec& b) { return refined_solve(sys_, b, refinement_steps_); }
 
 Mat NewtonMatrix::dense() {
   Mat H = Mat::Zero(ip_.nv, ip_.nv);

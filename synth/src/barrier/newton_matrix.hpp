@@ -15,6 +15,7 @@
 #include "iterate.hpp"
 #include "linear_system.hpp"
 #include "problem.hpp"
+#include "tsobs/synth/backend.hpp"
 
 #include <vector>
 
@@ -22,7 +23,8 @@ namespace tsobs::synth::barrier {
 
 class NewtonMatrix {
  public:
-  explicit NewtonMatrix(const IProblem& ip);
+  /// The pattern of ip's blocks; damping, refinement and border as `opt` says.
+  NewtonMatrix(const IProblem& ip, const BarrierOptions& opt);
 
   /// The barrier Hessian ∇²f_t at the point (t enters only the gradient) and the gradient g of
   /// f_t (tsobs/synth/barrier.hpp).
@@ -37,13 +39,13 @@ class NewtonMatrix {
   /// Factorises the matrix, adding a growing multiple of I when it is singular (a direction the
   /// blocks do not see, e.g. an unbounded variable). False if that fails too.
   bool factorize();
-  /// Refactorises the assembled (primal–dual) matrix with δ = kDamping·max_j B_jj added to its
-  /// diagonal, for the factor only: solve() still refines against the matrix as assembled (with
-  /// any multiple of I an earlier factorize() had to add). Directions of B with curvature far
-  /// below δ are those it cannot resolve (see kDamping); the damped factor leaves them nearly
-  /// unmoved, and solve()'s two refinement steps recover the directions with curvature well
-  /// above δ (one with curvature λ keeps a relative error of about (δ/(λ + δ))³). Keeps the
-  /// scale and the regularized() flag. False when even the damped matrix cannot be factorised.
+  /// Refactorises the assembled (primal–dual) matrix with δ = damping·max_j B_jj added to its
+  /// diagonal (BarrierOptions::damping), for the factor only: solve() still refines against the
+  /// matrix as assembled (with any multiple of I an earlier factorize() had to add). Directions of
+  /// B with curvature far below δ are those it cannot resolve; the damped factor leaves them nearly
+  /// unmoved, and solve()'s refinement steps recover the directions with curvature well above δ
+  /// (one with curvature λ keeps a relative error of about (δ/(λ + δ))³ after two). Keeps the scale
+  /// and the regularized() flag. False when even the damped matrix cannot be factorised.
   bool damp_factor();
   /// Back from damp_factor to the factor of the matrix as assembled (same scale, same flags).
   bool undamp_factor() { return refactor(); }
@@ -115,6 +117,8 @@ class NewtonMatrix {
   };
 
   const IProblem& ip_;
+  double damping_;        ///< BarrierOptions::damping
+  int refinement_steps_;  ///< BarrierOptions::refinement_steps
   LinearSystem sys_;
   std::vector<std::vector<int>> hpos_;  ///< per block: the values' positions of its pairs
   std::vector<int> diag_pos_;           ///< per variable: its diagonal entry's position

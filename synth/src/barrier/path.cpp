@@ -34,12 +34,12 @@ double initial_t(Barrier& bar, const IProblem& ip, bool* factorised = nullptr) {
 }
 
 /// The Optimal message of a primal–dual stop: the test that passed, with its numbers.
-std::string converged_message(const StopDecision& d, double gap, double bound) {
+std::string converged_message(const StopDecision& d, double gap, double bound, double residual_slack) {
   if (d.reason == StopReason::CertifiedGap)
     return "duality-gap bound of an exactly dual-feasible correction = " + fmt(bound) + " <= tolerance·max(1, |cᵀx|)";
   return "gap tr(XZ) + w·slack = " + fmt(gap) +
          (d.reason == StopReason::GapBelowTolerance ? " <= tolerance·max(1, |cᵀx|)" : " <= the dual-residual term") +
-         "; with that term the duality-gap estimate is " + fmt(bound) + " <= " + fmt(kResidualSlack) +
+         "; with that term the duality-gap estimate is " + fmt(bound) + " <= " + fmt(residual_slack) +
          "·tolerance·max(1, |cᵀx|)";
 }
 
@@ -53,20 +53,21 @@ std::optional<PathOutcome> limit_reached(const Run& run) {
 }
 
 /// After a step of either loop: counts it, then tests the phase's early stop and divergence
-/// (cᵀx below −kUnbounded(1 + ‖c‖), or ‖x‖∞ above kDiverged).
+/// (cᵀx below −unbounded·(1 + ‖c‖), or ‖x‖∞ above diverged: BarrierOptions).
 std::optional<PathOutcome> after_step(Run& run, const Barrier& bar, const IProblem& ip,
                                       const StopAfterStep& stop_after_step) {
   ++run.iterations;
   const Vec& x = bar.x();
   if (stop_after_step && stop_after_step(x)) return PathOutcome::Stopped;
-  if (ip.c.dot(x) < -kUnbounded * (1.0 + ip.c.norm()) || x.lpNorm<Eigen::Infinity>() > kDiverged)
+  const BarrierOptions& opt = run.settings.barrier;
+  if (ip.c.dot(x) < -opt.unbounded * (1.0 + ip.c.norm()) || x.lpNorm<Eigen::Infinity>() > opt.diverged)
     return PathOutcome::Unbounded;
   return std::nullopt;
 }
 
 }  // namespace
 
-StopDecision check_termination(const StopInput& in, double tolerance) {
+StopDecision check_termination(const StopInput& in, double tolerance, double residual_slack) {
   StopDecision d;
   d.target = tolerance * std::max(1.0, std::abs(in.objective));
   if (in.kind != GapKind::Estimate) {
@@ -75,16 +76,17 @@ StopDecision check_termination(const StopInput& in, double tolerance) {
     return d;
   }
   const double res_term = in.bound - in.gap;
-  if (in.bound <= kResidualSlack * d.target && (in.gap <= d.target || (in.residual_floor && in.gap <= res_term))) {
+  if (in.bound <= residual_slack * d.target && (in.gap <= d.target || (in.residual_floor && in.gap <= res_term))) {
     d.reason = in.gap <= d.target ? StopReason::GapBelowTolerance : StopReason::GapBelowResidualTerm;
     return d;
   }
-  d.certify = in.gap <= d.target && in.bound > kResidualSlack * d.target;
+  d.certify = in.gap <= d.target && in.bound > residual_slack * d.target;
   return d;
 }
 
 PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
                        const AfterCenter& after_center, const char* phase, double t_max) {
+  const BarrierOptions& opt = run.settings.barrier;
   PathReport rep;
   double t = std::min(initial_t(bar, ip), t_max);
   for (;;) {
@@ -115,7 +117,7 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
         rep.outcome = *end;
         return rep;
       }
-      if (lambda2 < kDecrementFloor && lambda2 >= 0.5 * prev_lambda2) break;  // rounding floor
+      if (lambda2 < opt.decrement_floor && lambda2 >= 0.5 * prev_lambda2) break;  // rounding floor
       prev_lambda2 = lambda2;
     }
     rep.t = t;
@@ -132,13 +134,13 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
         return rep;
       }
     }
-    const StopDecision stop = check_termination({GapKind::BarrierParameter, obj, rep.gap, rep.gap}, run.settings.tolerance);
+    const StopDecision stop = check_termination({GapKind::BarrierParameter, obj, rep.gap, rep.gap}, run.settings.tolerance, opt.residual_slack);
     if (stop.stop()) {
       rep.outcome = PathOutcome::Converged;
       rep.reason = stop.reason;
       return rep;
     }
-    t *= kMu;
+    t *= opt.mu;
   }
 }
 
@@ -153,14 +155,12 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
   bool first = factorised;
   const long initial_factor = bar.factor_generation();
   const double m = ip.barrier_parameter;
-  constexpr double kTau = 0.95;  // fraction of the step to the boundary (SDPA uses 0.9–0.95)
-  constexpr int kStallIterations = 15;
-  constexpr int kCertifyAttempts = 3;  // each costs one assembly and factorisation
+  const BarrierOptions& opt = run.settings.barrier;
   double best_gap = kInf, best_res = kInf;
   int since_best = 0, certify_attempts = 0;
   double best_bound = kInf;
   double prev_res_term = kInf;  // the residual term one iteration earlier
-  bool last_damped = false;     // the last step came from a damped factor (kCollapse)
+  bool last_damped = false;     // the last step came from a damped factor ("Step collapse")
   SavedIterate best;
   Direction affine;  // the predictor direction of the iteration, which the corrector reads
   Direction kept;    // a direction set aside while another is tried
@@ -206,35 +206,36 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     // The residual term has stopped falling when it is at least half what it was one iteration
     // earlier; then the complementarity need not go below the tolerance, which it reaches only
     // many iterations later, if at all, at a larger bound. The residual branch is not taken in
-    // phase 1 (stop_after_step: there "converged" means no feasible point was
-    // reached) nor right after a damped step (kCollapse), whose residual δ·dx is spread over many
-    // variables, where the max-based residual term underestimates its effect.
+    // phase 1 (stop_after_step: there "converged" means no feasible point was reached) nor right
+    // after a damped step ("Step collapse" at follow_path_pd), whose residual δ·dx is spread over
+    // many variables, where the max-based residual term underestimates its effect.
     const double res_term = bound - gap;
     const bool residual_floor = !stop_after_step && !last_damped && res_term >= 0.5 * prev_res_term;
     prev_res_term = res_term;
     const StopDecision stop =
-        check_termination({GapKind::Estimate, obj, gap, bound, residual_floor}, run.settings.tolerance);
+        check_termination({GapKind::Estimate, obj, gap, bound, residual_floor}, run.settings.tolerance, opt.residual_slack);
     const double target = stop.target;
     if (stop.stop()) {
       rep.outcome = PathOutcome::Converged;
       rep.reason = stop.reason;
-      rep.converged_by = converged_message(stop, gap, bound);
+      rep.converged_by = converged_message(stop, gap, bound, opt.residual_slack);
       return rep;
     }
     if (bound < best_bound) {
       best_bound = bound;
       bar.save(best);
     }
-    if (stop.certify && certify_attempts++ < kCertifyAttempts) {
+    if (stop.certify && certify_attempts++ < opt.certify_attempts) {
       const double cert = bar.certified_gap();
       if (run.settings.verbose)
         std::fprintf(stderr, "barrier %s (primal-dual):   certified gap after the dual correction = %.3e\n", phase, cert);
-      const StopDecision certified = check_termination({GapKind::Certified, obj, cert, cert}, run.settings.tolerance);
+      const StopDecision certified =
+          check_termination({GapKind::Certified, obj, cert, cert}, run.settings.tolerance, opt.residual_slack);
       if (certified.stop()) {
         rep.gap = cert;
         rep.outcome = PathOutcome::Converged;
         rep.reason = certified.reason;
-        rep.converged_by = converged_message(certified, cert, cert);
+        rep.converged_by = converged_message(certified, cert, cert, opt.residual_slack);
         return rep;
       }
     }
@@ -243,8 +244,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
       best_gap = std::min(best_gap, gap);
       best_res = std::min(best_res, res);
       since_best = 0;
-    } else if (++since_best >= kStallIterations) {
-      return give_up(PathOutcome::Stalled, "primal-dual made no progress in " + std::to_string(kStallIterations) +
+    } else if (++since_best >= opt.stall_iterations) {
+      return give_up(PathOutcome::Stalled, "primal-dual made no progress in " + std::to_string(opt.stall_iterations) +
                                                " iterations; best gap bound " + fmt(best_bound));
     }
     if (const auto limit = limit_reached(run)) {
@@ -261,15 +262,15 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     if (!matrix_ok || !bar.pd_direction(0.0, nullptr))
       return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
     double ap = 0.0, ad = 0.0;
-    bar.max_steps(ap, ad, 1.0 / kTau);
-    if (std::min(ap, ad) < kCollapse && gap <= std::sqrt(run.settings.tolerance) * std::max(1.0, std::abs(obj))) {
-      // Step collapse near the end of the path (see kCollapse): the affine direction of the
+    bar.max_steps(ap, ad, 1.0 / opt.tau);
+    if (std::min(ap, ad) < opt.collapse && gap <= std::sqrt(run.settings.tolerance) * std::max(1.0, std::abs(obj))) {
+      // Step collapse near the end of the path (see "Step collapse" at follow_path_pd): the affine direction of the
       // damped factor, if it goes further; the corrector then solves with the same factor.
       const double ap0 = ap, ad0 = ad;
       bar.exchange_direction(kept);
       bool better = false;
       if (bar.damp_factor() && bar.pd_direction(0.0, nullptr)) {
-        bar.max_steps(ap, ad, 1.0 / kTau);
+        bar.max_steps(ap, ad, 1.0 / opt.tau);
         // Kept only if it goes further and the dual residual it leaves (B dx − rhs, weighted as
         // in the gap estimate) is within what the stopping rule accepts: damped directions that
         // leave more, with the gains near κ_W, turn a converging run into a stall.
@@ -277,7 +278,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
         if (run.settings.verbose)
           std::fprintf(stderr, "barrier %s (primal-dual):   damped affine direction: steps %.3e %.3e (plain %.3e %.3e), residual term %.3e\n",
                        phase, ap, ad, ap0, ad0, e);
-        better = std::min(ap, ad) > std::min(ap0, ad0) && e <= kResidualSlack * target;
+        better = std::min(ap, ad) > std::min(ap0, ad0) && e <= opt.residual_slack * target;
       }
       if (!better) {  // the plain direction, and its factor for the corrector (damp_factor
                       // replaced it, also when its own factorisation failed)
@@ -294,7 +295,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     bar.exchange_direction(affine);
     if (!bar.pd_direction(sigma * mu, &affine))
       return give_up(PathOutcome::Singular, "primal-dual corrector not finite; best gap bound " + fmt(best_bound));
-    bar.max_steps(ap, ad, 1.0 / kTau);
+    bar.max_steps(ap, ad, 1.0 / opt.tau);
     // Safeguard of the corrector (Mehrotra 1992 §7; Gondzio 1996; SDPT3 does the same): the
     // second-order term is a guess from the affine direction, and far from the central path it can
     // point almost straight out of the cone, for tiny steps at a nearly constant gap. When the
@@ -304,7 +305,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
       const double ap_c = ap, ad_c = ad;
       bar.exchange_direction(kept);
       if (bar.pd_direction(sigma * mu, nullptr)) {
-        bar.max_steps(ap, ad, 1.0 / kTau);
+        bar.max_steps(ap, ad, 1.0 / opt.tau);
         if (!(std::min(ap, ad) > std::min(ap_c, ad_c))) {
           bar.exchange_direction(kept);
           ap = ap_c;
@@ -316,8 +317,8 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
         ad = ad_c;
       }
     }
-    ap = std::min({1.0, kTau * ap, bar.max_primal_move()});
-    ad = std::min(1.0, kTau * ad);
+    ap = std::min({1.0, opt.tau * ap, bar.max_primal_move()});
+    ad = std::min(1.0, opt.tau * ad);
     if (run.settings.verbose) {
       double clo = 0.0, chi = 0.0;
       int cw = -1;
@@ -327,7 +328,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
                    int(bar.damped()));
     }
     last_damped = bar.damped();
-    if (!(ap > kMinStep) || !bar.pd_update(ap, ad))
+    if (!(ap > opt.min_step) || !bar.pd_update(ap, ad))
       return give_up(PathOutcome::Stalled, "primal-dual step vanished; best gap bound " + fmt(best_bound));
     if (const auto end = after_step(run, bar, ip, stop_after_step)) {
       rep.outcome = *end;

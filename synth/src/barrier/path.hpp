@@ -3,7 +3,6 @@
 // primal–dual method, on one internal problem from a strictly feasible point.
 
 #include "step.hpp"
-#include "tuning.hpp"
 #include "tsobs/synth/backend.hpp"
 
 #include <chrono>
@@ -68,11 +67,11 @@ struct StopDecision {
 /// The one stopping rule of both loops (docs/design.md §4), given the iterate's measures.
 /// BarrierParameter and Certified: stop when the gap is <= tolerance·max(1, |cᵀx|) (B&V §11.2.2:
 /// m/t bounds cᵀx − p* at a centred point). Estimate: stop once the bound is within the residual
-/// allowance (kResidualSlack times that target) and the complementarity is no longer what limits
+/// allowance (residual_slack times that target) and the complementarity is no longer what limits
 /// it: below the target (GapBelowTolerance), or below the residual term bound − gap once that term
 /// has stopped falling (GapBelowResidualTerm; at the rounding floor of r it does not fall with the
 /// gap, so further iterations cannot lower the bound below it).
-StopDecision check_termination(const StopInput& in, double tolerance);
+StopDecision check_termination(const StopInput& in, double tolerance, double residual_slack);
 
 /// v with 6 significant digits (the messages' numbers).
 std::string fmt(double v);
@@ -104,8 +103,24 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
 /// term is too large it first tries an exact dual correction (Barrier::certified_gap). A plain
 /// relative residual test is not enough: with P or the gains near 1e4 a small relative residual
 /// still moves the claimed optimum far beyond the tolerance.
-/// The run reports Stalled when neither the gap nor ‖r‖∞ has dropped by 10 % in 15
-/// iterations, or the steps vanish; the backend then finishes with the primal method.
+/// The run reports Stalled when neither the gap nor ‖r‖∞ has dropped by 10 % in
+/// BarrierOptions::stall_iterations iterations, or the steps vanish; the backend then finishes
+/// with the primal method.
+///
+/// Step collapse. When the affine direction can go less than BarrierOptions::collapse of the way
+/// to the boundary, it is recomputed from the factor of B + δI, δ = damping·max_j B_jj (the
+/// proximal or primal regularisation of Altman & Gondzio 1999), and kept if it goes further. Why:
+/// near the optimum B has eigenvalues from ~1/μ (active blocks) down to ~μ/κ_P² (the flat face of
+/// the optimum along P, with the gains following it, seen only by the far bound P ⪯ κ_P I);
+/// rounding of the right-hand side along those directions is amplified by 1/curvature, and the
+/// steps collapse at a constant gap. Directions with curvature below δ are numerically null in the
+/// assembled B. Damping every iteration would leave a residual δ·dx spread over all variables,
+/// which moves the objective beyond what the gap estimate says, so it is only the fallback, and the
+/// stopping rule does not take its residual branch right after a damped step. Only near the end of
+/// the path, gap <= sqrt(tolerance)·max(1, |cᵀx|), where the rounding floor is: a collapse far
+/// from it is another matter, where damped directions leave a dual residual far above the
+/// tolerance in the gains near κ_W (hence also the residual check where the direction is chosen).
+/// When the damped direction is not kept, the plain direction and a fresh factor of B are used.
 PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
                           const AfterCenter& after_center, const char* phase);
 

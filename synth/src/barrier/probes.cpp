@@ -3,7 +3,6 @@
 
 #include "tsobs/synth/barrier.hpp"
 
-#include "refinement.hpp"
 #include "step.hpp"
 
 #include <stdexcept>
@@ -41,7 +40,7 @@ BarrierEvaluation evaluate_barrier(const Problem& problem, const Vec& x, double 
     throw std::invalid_argument("t must be finite and >= 0, got " + std::to_string(t));
   const IProblem ip = all_free_internal(problem, x);
   BarrierEvaluation ev;
-  Barrier bar(ip);
+  Barrier bar(ip, BarrierOptions{});
   // Blocks without variables are constant: build_internal drops them (they add a constant to
   // f_t and nothing to its derivatives), so check and add them here.
   double constant = 0.0;
@@ -87,7 +86,7 @@ void check_dual(const Problem& problem, const Vec& x, const std::vector<Mat>& X)
 Mat evaluate_pd_matrix(const Problem& problem, const Vec& x, const std::vector<Mat>& X) {
   check_dual(problem, x, X);
   const IProblem ip = all_free_internal(problem, x);
-  Barrier bar(ip);
+  Barrier bar(ip, BarrierOptions{});
   assemble_at(x, X, ip, bar);
   return bar.dense_hessian();
 }
@@ -98,14 +97,14 @@ PdSystemSolve solve_pd_system(const Problem& problem, const Vec& x, const std::v
     throw std::invalid_argument("rhs has " + std::to_string(rhs.size()) + " entries, the problem has " +
                                 std::to_string(problem.num_vars()) + " variables");
   const IProblem ip = all_free_internal(problem, x);
-  Barrier bar(ip);
+  Barrier bar(ip, BarrierOptions{});
   assemble_at(x, X, ip, bar);
   PdSystemSolve out;
   out.factorized = bar.system().factorize();
   out.border = bar.system().border_size();
   if (out.factorized) {
     out.unrefined = bar.system().solve(rhs);
-    out.solution = refined_solve(bar.system(), rhs);
+    out.solution = bar.solve(rhs);
   }
   return out;
 }

@@ -6,9 +6,10 @@
 
 namespace tsobs::synth::barrier {
 
-/// Solves A x = b with the factor, plus iterative refinement against the assembled A: near the
-/// optimum A is ill-conditioned and the refinement is what keeps the primal–dual residual
-/// c + Σ tr(F (X + ΔX)) (= A·dx − rhs after a full step) at rounding level.
-Vec refined_solve(LinearSystem& sys, const Vec& b);
+/// Solves A x = b with the factor, plus `steps` steps of iterative refinement against the
+/// assembled A (BarrierOptions::refinement_steps): near the optimum A is ill-conditioned and the
+/// refinement is what keeps the primal–dual residual c + Σ tr(F (X + ΔX)) (= A·dx − rhs after a
+/// full step) at rounding level.
+Vec refined_solve(LinearSystem& sys, const Vec& b, int steps);
 
 }  // namespace tsobs::synth::barrier

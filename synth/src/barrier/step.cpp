@@ -1,12 +1,15 @@
 #include "step.hpp"
 
-#include "tuning.hpp"
-
 #include <algorithm>
 #include <cmath>
 
 namespace tsobs::synth::barrier {
 namespace {
+
+// Damped Newton: for λ < 1/4 the full step is feasible and decreases f for a self-concordant
+// barrier (Nesterov & Nemirovski); above it, Armijo backtracking. A property of the barrier, not
+// a tuning value.
+constexpr double kQuadraticRegion = 0.25;
 
 /// tr(A Z) for symmetric A (full) and symmetric Z given by its lower triangle.
 double trace_lower(const Mat& A, const Mat& Zlower) {
@@ -34,7 +37,8 @@ void BlockOrder::sort(std::size_t blocks) {
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return last[a] < last[b]; });
 }
 
-Barrier::Barrier(const IProblem& ip) : ip_(ip), newton_(ip), pt_(ip), factors_(ip.blocks.size()) {
+Barrier::Barrier(const IProblem& ip, const BarrierOptions& opt)
+    : ip_(ip), opt_(opt), newton_(ip, opt_), pt_(ip), factors_(ip.blocks.size()) {
   dual_.X.resize(ip.blocks.size());
   dir_.dx = Vec::Zero(ip.nv);
   dir_.dX.resize(ip.blocks.size());
@@ -55,12 +59,12 @@ StepOutcome Barrier::newton_step(double t, double& lambda2, double& step) {
   lambda2 = -g_.dot(dir_.dx);
   // λ² = gᵀH⁻¹g >= 0; a clearly negative value means the solve lost all accuracy (H too
   // ill-conditioned), which must not pass for a centred point.
-  if (lambda2 < -kNewtonTol || !std::isfinite(lambda2)) {
+  if (lambda2 < -opt_.newton_tolerance || !std::isfinite(lambda2)) {
     dir_.dx.setZero();
     return StepOutcome::Singular;
   }
   StepOutcome out = StepOutcome::Centered;
-  if (lambda2 / 2.0 > kNewtonTol) out = line_search(t, lambda2, step);
+  if (lambda2 / 2.0 > opt_.newton_tolerance) out = line_search(t, lambda2, step);
   dir_.dx.setZero();
   return out;
 }
@@ -119,13 +123,13 @@ StepOutcome Barrier::line_search(double t, double lambda2, double& step) {
   const double damped = 1.0 / (1.0 + lambda);  // always feasible and decreasing (Nesterov)
   double df = 0.0;
   for (;;) {
-    if (trial(t, s, df) && (!armijo || df <= kArmijo * s * slope)) break;
-    if (armijo && s > damped && s * kBacktrack < damped) {
+    if (trial(t, s, df) && (!armijo || df <= opt_.armijo * s * slope)) break;
+    if (armijo && s > damped && s * opt_.backtrack < damped) {
       s = damped;  // do not backtrack past the step the theory guarantees
       if (trial(t, s, df) && df < 0.0) break;
     }
-    s *= kBacktrack;
-    if (s < kMinStep) return StepOutcome::Stalled;
+    s *= opt_.backtrack;
+    if (s < opt_.min_step) return StepOutcome::Stalled;
   }
   for (int attempt = 0; attempt < 2; ++attempt) {
     for (int j = 0; j < ip_.nv; ++j) x(j) += s * dir_.dx(j);
@@ -355,7 +359,7 @@ double Barrier::max_primal_move() const {
     xmax = std::max(xmax, std::abs(x(j)));
     dmax = std::max(dmax, std::abs(dir_.dx(j)));
   }
-  return dmax > 0.0 ? kMaxMove * (1.0 + xmax) / dmax : kInf;
+  return dmax > 0.0 ? opt_.max_move * (1.0 + xmax) / dmax : kInf;
 }
 
 bool Barrier::pd_update(double ap, double ad) {

@@ -7,6 +7,7 @@
 #include "iterate.hpp"
 #include "newton_matrix.hpp"
 #include "problem.hpp"
+#include "tsobs/synth/backend.hpp"
 
 #include <vector>
 
@@ -36,7 +37,8 @@ struct BlockOrder {
 /// The path-following state on one internal problem and the steps on it.
 class Barrier {
  public:
-  explicit Barrier(const IProblem& ip);
+  /// On ip, with the tuning of opt (a copy is kept).
+  Barrier(const IProblem& ip, const BarrierOptions& opt);
 
   // ---- the point ----
   /// Sets the point; false when it is not strictly feasible.
@@ -109,8 +111,8 @@ class Barrier {
   void exchange_direction(Direction& d);
 
   /// Largest steps keeping Z ≻ 0 (primal) and X ≻ 0, w > 0 (dual), each capped at `cap` (the
-  /// callers never take more than a fraction kTau of the step to the boundary, capped at 1, so
-  /// they pass 1/kTau: beyond it the exact length does not matter).
+  /// callers never take more than a fraction τ of the step to the boundary, capped at 1, so they
+  /// pass 1/τ, BarrierOptions::tau: beyond it the exact length does not matter).
   /// Why a cap: a block whose A + cap·D is positive definite (one Cholesky) cannot limit the step
   /// below cap (the α with A + αD ≻ 0 form an interval containing 0), so the eigenvalue problem
   /// of max_step is solved only for the few blocks that limit it (solved for every block, it
@@ -118,7 +120,10 @@ class Barrier {
   void max_steps(double& ap, double& ad, double cap);
   /// Complementarity after steps (ap, ad) along the current direction.
   double complementarity_after(double ap, double ad) const;
-  /// Largest step along the current dx that keeps every move within kMaxMove·(1 + ‖x‖∞).
+  /// Largest step along the current dx that keeps every move within max_move·(1 + ‖x‖∞)
+  /// (BarrierOptions::max_move). It only binds where the Newton matrix is singular (a line in
+  /// the domain, e.g. the phase-1 direction λ = s of a block λI − A − sI), whose regularised
+  /// direction has an arbitrary, huge length; any well-posed step is far shorter.
   double max_primal_move() const;
   /// Takes the steps; the primal one is halved if rounding makes a Cholesky fail.
   bool pd_update(double ap, double ad);
@@ -160,6 +165,7 @@ class Barrier {
   StepOutcome line_search(double t, double lambda2, double& step);
 
   const IProblem& ip_;
+  BarrierOptions opt_;
   NewtonMatrix newton_;
   PrimalIterate pt_;
   DualIterate dual_;

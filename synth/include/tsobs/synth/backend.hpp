@@ -1,5 +1,5 @@
 #pragma once
-// One interface for every backend (DESIGN.md §4). A backend's "success" is only a claim:
+// One interface for every backend (docs/design.md §4). A backend's "success" is only a claim:
 // verify/ decides.
 
 #include "tsobs/synth/lmi.hpp"
@@ -48,6 +48,102 @@ enum class StopReason {
 /// snake_case name ("gap_below_tolerance", ...).
 const char* to_string(StopReason r);
 
+/// The barrier backend's method and tuning (docs/design.md §4). validate() names a field out of
+/// its range (NaN is out of every range).
+struct BarrierOptions {
+  enum class Method {
+    PrimalDual,  ///< HKM direction with Mehrotra's predictor–corrector (what SDPA does)
+    Primal,      ///< the log-barrier method of Boyd & Vandenberghe 2004, ch. 11
+  };
+  /// The path-following method. Default PrimalDual: its iterations stay nearly flat in the rule
+  /// count, while the primal method's central path crawls as the gains near their bound.
+  Method method = Method::PrimalDual;
+
+  // ---- the primal method ----
+  /// t ← mu·t after each centring; > 1. Default 10: the fewest Newton steps on the lipschitz family
+  /// of the values B&V suggest (10–50).
+  double mu = 10.0;
+  /// A centring ends when λ²/2 <= newton_tolerance (λ the Newton decrement); in (0, 1). Default
+  /// 1e-10: B&V's ε_newton (Algorithm 9.5).
+  double newton_tolerance = 1e-10;
+  /// Below this λ², a decrement that did not halve ends the centring; in (0, 1). Default 1e-5: in
+  /// the quadratic region λ² at least halves per step, so a decrement that does not is rounding.
+  double decrement_floor = 1e-5;
+  /// Armijo fraction of the backtracking line search; in (0, 0.5). Default 0.01: the least
+  /// demanding of B&V's 0.01–0.3, which cuts the fewest steps.
+  double armijo = 0.01;
+  /// Step factor of the backtracking line search; in (0, 1). Default 0.5: halving, the middle of
+  /// B&V's 0.1–0.8.
+  double backtrack = 0.5;
+
+  // ---- the primal–dual method ----
+  /// Fraction of the step to the boundary that is taken; in (0, 1). Default 0.95: SDPA uses 0.9–0.95.
+  double tau = 0.95;
+  /// Stalled when neither the gap nor ‖r‖∞ has fallen by 10 % in this many iterations; >= 1.
+  /// Default 15: about half the iterations of a benchmark row (18–54), so that a stuck run ends
+  /// long before max_iterations.
+  int stall_iterations = 15;
+  /// Exact dual corrections tried per path when only the residual term keeps the gap estimate
+  /// above its allowance; >= 0. Default 3: each costs one assembly and factorisation.
+  int certify_attempts = 3;
+  /// The gap estimate may exceed tolerance·max(1, |cᵀx|) by this factor through its residual term;
+  /// >= 1. Default 100: the term counts one variable at full weight, a pessimistic estimate of
+  /// rᵀ(x − x*).
+  double residual_slack = 100.0;
+  /// Near the end of the path, an affine step shorter than this fraction of the way to the boundary
+  /// is recomputed from a damped factor; in [0, 1) (0: never). Default 0.05: fewer iterations than
+  /// 0.01 where it binds (31 against 36 at r = 1024 of the synthetic family).
+  double collapse = 0.05;
+  /// The damped factor is of B + damping·max_j B_jj·I; in (0, 1). Default 1e-14: about 45 u·max B_jj,
+  /// the curvature below which the assembled B cannot resolve a direction.
+  double damping = 1e-14;
+
+  // ---- both methods ----
+  /// Steps shorter than this are a stall; in (0, 1). Default 1e-14: about 45 u, a step that moves
+  /// x by a few units in the last place of the direction.
+  double min_step = 1e-14;
+  /// A step moves no variable by more than max_move·(1 + ‖x‖∞); > 0. Default 1e3: it binds only
+  /// along a singular direction of the Newton matrix, whose regularised length is arbitrary.
+  double max_move = 1e3;
+  /// Unbounded when cᵀx < −unbounded·(1 + ‖c‖); > 0. Default 1e12: a decrease twelve orders
+  /// beyond the scale of c is taken for one without bound.
+  double unbounded = 1e12;
+  /// Unbounded (a variable diverges) when ‖x‖∞ > diverged; > 0. Default 1e15: beyond it x has no
+  /// correct digit left below 0.1.
+  double diverged = 1e15;
+  /// A variable that shares a block with at least this fraction of all variables is in the
+  /// Newton matrix's dense border, eliminated by its Schur complement; in (0, 1]. Default 0.5:
+  /// P and γ of the observer problems meet every rule's variables.
+  double border_density = 0.5;
+  /// At most this many border variables (the Schur complement is dense); >= 0 (0: no border).
+  /// Default 64: it holds the observer problems' border (P and γ, n(n+1)/2 + 1 variables, and phase
+  /// 1's s) up to n = 10 states.
+  int border_max = 64;
+  /// Iterative refinement steps of each Newton solve against the assembled matrix; >= 0. Default 2:
+  /// recovers the directions a damped factor damps with curvature well above the damping.
+  int refinement_steps = 2;
+
+  void validate() const;
+};
+
+/// The ipopt backend's options.
+struct IpoptOptions {
+  enum class MuStrategy { Monotone, Adaptive };
+  /// Ipopt's mu_strategy. Default Monotone: on this formulation (bounds L_jj >= 0) adaptive
+  /// stopped at non-optimal points and took far more iterations (ipopt_backend.cpp, mu_strategy_name).
+  MuStrategy mu_strategy = MuStrategy::Monotone;
+  void validate() const;
+};
+
+/// The nlopt backend's options.
+struct NloptOptions {
+  enum class Algorithm { LD_SLSQP, LD_MMA, LD_CCSAQ };
+  /// NLopt's local gradient algorithm for phase 2 (phase 1 always uses SLSQP). Default LD_SLSQP:
+  /// the only one of the three that also reaches the feasible set from infeasible points.
+  Algorithm algorithm = Algorithm::LD_SLSQP;
+  void validate() const;
+};
+
 struct SolverSettings {
   double tolerance = 1e-8;        ///< backend convergence tolerance (relative where it applies)
   int max_iterations = 3000;
@@ -55,11 +151,19 @@ struct SolverSettings {
   bool verbose = false;
   /// Starting point (size num_vars) or empty for the backend's default.
   Vec x0;
-  /// Backend-specific: ipopt "mu_strategy"... ; nlopt "algorithm" (LD_SLSQP, LD_MMA, LD_CCSAQ);
-  /// barrier "primal-dual" (default, also for "") or "primal" (B&V log-barrier).
-  std::string algorithm;
+  BarrierOptions barrier;  ///< read by the barrier backend only
+  IpoptOptions ipopt;      ///< read by the ipopt backend only
+  NloptOptions nlopt;      ///< read by the nlopt backend only
+  /// Throws std::invalid_argument naming the first field out of range (also the options').
   void validate() const;
 };
+
+/// Sets the algorithm of `backend` named as on the command line: barrier "primal-dual" |
+/// "primal", ipopt "monotone" | "adaptive" (mu_strategy), nlopt "LD_SLSQP" | "LD_MMA" |
+/// "LD_CCSAQ". An empty name leaves the settings as they are. Throws std::invalid_argument,
+/// naming --algorithm and the accepted values, for another name, or naming the backend when it is
+/// unknown.
+void set_algorithm(SolverSettings& settings, const std::string& backend, const std::string& name);
 
 struct SolveResult {
   SolveStatus status = SolveStatus::NotRun;
