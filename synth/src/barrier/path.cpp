@@ -65,6 +65,79 @@ std::optional<PathOutcome> after_step(Run& run, const Barrier& bar, const IProbl
   return std::nullopt;
 }
 
+/// Phase 1's infeasibility claim at the iterate with gap estimate `bound`: its message, or empty.
+/// A claim from the gap (phase 1: "no strictly feasible point") needs a true bound, and `bound` is
+/// one only when r = 0: its residual term assumes x* near x, which fails far from the optimum (a
+/// feasible problem with large gains would be declared infeasible from x = 0). So a claim is made
+/// only if it survives the gap of an exactly dual-feasible correction (certified_gap).
+std::string infeasibility_claim(Barrier& bar, const AfterCenter& after_center, double bound, bool verbose,
+                                const char* phase) {
+  std::string msg = after_center(bar.x(), bound);
+  if (msg.empty()) return msg;
+  const double cert = bar.certified_gap();
+  if (verbose)
+    std::fprintf(stderr, "barrier %s (primal-dual):   claim from the gap estimate; certified gap = %.3e\n", phase, cert);
+  return std::isfinite(cert) ? after_center(bar.x(), cert) : std::string();
+}
+
+/// Step collapse near the end of the path ("Step collapse" at follow_path_pd): the affine
+/// direction of the damped factor replaces the current one, with its steps ap and ad, if it goes
+/// further and the dual residual it leaves (B dx − rhs, weighted as in the gap estimate) is within
+/// what the stopping rule accepts (damped directions that leave more, with the gains near κ_W,
+/// turn a converging run into a stall); the corrector then solves with the same factor. Else the
+/// plain direction and its factor come back (damp_factor replaced it, also when its own
+/// factorisation failed). False when that factor cannot be restored.
+bool try_damped_affine(Barrier& bar, Direction& kept, const BarrierOptions& opt, double target, bool verbose,
+                       const char* phase, double& ap, double& ad) {
+  const double ap0 = ap, ad0 = ad;
+  bar.exchange_direction(kept);
+  bool better = false;
+  if (bar.damp_factor() && bar.pd_direction(0.0, nullptr)) {
+    bar.max_steps(ap, ad, 1.0 / opt.tau);
+    const double e = bar.direction_residual_term();
+    if (verbose)
+      std::fprintf(stderr, "barrier %s (primal-dual):   damped affine direction: steps %.3e %.3e (plain %.3e %.3e), residual term %.3e\n",
+                   phase, ap, ad, ap0, ad0, e);
+    better = std::min(ap, ad) > std::min(ap0, ad0) && e <= opt.residual_slack * target;
+  }
+  if (better) return true;
+  if (!bar.undamp_factor()) return false;
+  bar.exchange_direction(kept);
+  ap = ap0;
+  ad = ad0;
+  return true;
+}
+
+/// Safeguard of the corrector (Mehrotra 1992 §7; Gondzio 1996; SDPT3 does the same): the
+/// second-order term is a guess from the affine direction, and far from the central path it can
+/// point almost straight out of the cone, for tiny steps at a nearly constant gap. When the
+/// corrected steps (ap, ad) are less than half the affine ones, the plain centred direction (same
+/// σμ, no second-order term) is taken instead if it goes further.
+void safeguard_corrector(Barrier& bar, Direction& kept, const BarrierOptions& opt, double sigma_mu, double ap_aff,
+                         double ad_aff, double& ap, double& ad) {
+  if (!(std::min(ap, ad) < 0.5 * std::min({1.0, ap_aff, ad_aff}))) return;
+  const double ap_c = ap, ad_c = ad;
+  bar.exchange_direction(kept);
+  if (bar.pd_direction(sigma_mu, nullptr)) {
+    bar.max_steps(ap, ad, 1.0 / opt.tau);
+    if (std::min(ap, ad) > std::min(ap_c, ad_c)) return;
+  }
+  bar.exchange_direction(kept);
+  ap = ap_c;
+  ad = ad_c;
+}
+
+/// The verbose line of a primal–dual step.
+void log_pd_step(const Barrier& bar, const IProblem& ip, const char* phase, double mu, double sigma, double ap,
+                 double ad, double ap_aff, double ad_aff) {
+  double clo = 0.0, chi = 0.0;
+  int cw = -1;
+  bar.centrality(mu, clo, chi, cw);
+  std::fprintf(stderr, "barrier %s (primal-dual):   sigma = %.2e  step primal = %.3e  dual = %.3e  aff %.3e %.3e  xz/mu in [%.2e, %.2e] worst block %d (size %d) reg %d damped %d\n", phase,
+               sigma, ap, ad, ap_aff, ad_aff, clo, chi, cw, cw >= 0 ? ip.blocks[cw].size : 0, int(bar.regularized()),
+               int(bar.damped()));
+}
+
 }  // namespace
 
 StopDecision check_termination(const StopInput& in, double tolerance, double residual_slack) {
@@ -85,10 +158,10 @@ StopDecision check_termination(const StopInput& in, double tolerance, double res
 }
 
 PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
-                       const AfterCenter& after_center, const char* phase, double t_max) {
+                       const AfterCenter& after_center, const char* phase) {
   const BarrierOptions& opt = run.settings.barrier;
   PathReport rep;
-  double t = std::min(initial_t(bar, ip), t_max);
+  double t = initial_t(bar, ip);
   for (;;) {
     double prev_lambda2 = kInf;
     for (;;) {
@@ -185,18 +258,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
       std::fprintf(stderr, "barrier %s (primal-dual): c'x = %.10e  gap = %.3e  |r|_inf = %.3e  bound = %.3e  steps = %d\n",
                    phase, obj, gap, measures.dual_residual, bound, run.iterations);
     if (after_center) {
-      // A claim from the gap (phase 1: "no strictly feasible point") needs a true bound, and
-      // `bound` is one only when r = 0: its residual term assumes x* near x, which fails far from
-      // the optimum (a feasible problem with large gains would be declared infeasible from x = 0).
-      // So a claim is made only if it survives the gap of an exactly dual-feasible correction
-      // (certified_gap).
-      std::string msg = after_center(bar.x(), bound);
-      if (!msg.empty()) {
-        const double cert = bar.certified_gap();
-        if (run.settings.verbose)
-          std::fprintf(stderr, "barrier %s (primal-dual):   claim from the gap estimate; certified gap = %.3e\n", phase, cert);
-        msg = std::isfinite(cert) ? after_center(bar.x(), cert) : std::string();
-      }
+      std::string msg = infeasibility_claim(bar, after_center, bound, run.settings.verbose, phase);
       if (!msg.empty()) {
         rep.outcome = PathOutcome::Infeasible;
         rep.detail = std::move(msg);
@@ -214,7 +276,6 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     prev_res_term = res_term;
     const StopDecision stop =
         check_termination({GapKind::Estimate, obj, gap, bound, residual_floor}, run.settings.tolerance, opt.residual_slack);
-    const double target = stop.target;
     if (stop.stop()) {
       rep.outcome = PathOutcome::Converged;
       rep.reason = stop.reason;
@@ -263,32 +324,10 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
       return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
     double ap = 0.0, ad = 0.0;
     bar.max_steps(ap, ad, 1.0 / opt.tau);
-    if (std::min(ap, ad) < opt.collapse && gap <= std::sqrt(run.settings.tolerance) * std::max(1.0, std::abs(obj))) {
-      // Step collapse near the end of the path (see "Step collapse" at follow_path_pd): the affine direction of the
-      // damped factor, if it goes further; the corrector then solves with the same factor.
-      const double ap0 = ap, ad0 = ad;
-      bar.exchange_direction(kept);
-      bool better = false;
-      if (bar.damp_factor() && bar.pd_direction(0.0, nullptr)) {
-        bar.max_steps(ap, ad, 1.0 / opt.tau);
-        // Kept only if it goes further and the dual residual it leaves (B dx − rhs, weighted as
-        // in the gap estimate) is within what the stopping rule accepts: damped directions that
-        // leave more, with the gains near κ_W, turn a converging run into a stall.
-        const double e = bar.direction_residual_term();
-        if (run.settings.verbose)
-          std::fprintf(stderr, "barrier %s (primal-dual):   damped affine direction: steps %.3e %.3e (plain %.3e %.3e), residual term %.3e\n",
-                       phase, ap, ad, ap0, ad0, e);
-        better = std::min(ap, ad) > std::min(ap0, ad0) && e <= opt.residual_slack * target;
-      }
-      if (!better) {  // the plain direction, and its factor for the corrector (damp_factor
-                      // replaced it, also when its own factorisation failed)
-        if (!bar.undamp_factor())
-          return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
-        bar.exchange_direction(kept);
-        ap = ap0;
-        ad = ad0;
-      }
-    }
+    const bool late = gap <= std::sqrt(run.settings.tolerance) * std::max(1.0, std::abs(obj));
+    if (std::min(ap, ad) < opt.collapse && late &&
+        !try_damped_affine(bar, kept, opt, stop.target, run.settings.verbose, phase, ap, ad))
+      return give_up(PathOutcome::Singular, "primal-dual Newton matrix singular; best gap bound " + fmt(best_bound));
     const double ap_aff = ap, ad_aff = ad;
     const double mu_aff = bar.complementarity_after(std::min(1.0, ap), std::min(1.0, ad)) / m;
     const double sigma = std::clamp(std::pow(std::max(mu_aff, 0.0) / mu, 3.0), 0.0, 1.0);
@@ -296,37 +335,10 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     if (!bar.pd_direction(sigma * mu, &affine))
       return give_up(PathOutcome::Singular, "primal-dual corrector not finite; best gap bound " + fmt(best_bound));
     bar.max_steps(ap, ad, 1.0 / opt.tau);
-    // Safeguard of the corrector (Mehrotra 1992 §7; Gondzio 1996; SDPT3 does the same): the
-    // second-order term is a guess from the affine direction, and far from the central path it can
-    // point almost straight out of the cone, for tiny steps at a nearly constant gap. When the
-    // corrected step is less than half the affine one, the plain
-    // centred direction (same σμ, no second-order term) is taken instead if it goes further.
-    if (std::min(ap, ad) < 0.5 * std::min({1.0, ap_aff, ad_aff})) {
-      const double ap_c = ap, ad_c = ad;
-      bar.exchange_direction(kept);
-      if (bar.pd_direction(sigma * mu, nullptr)) {
-        bar.max_steps(ap, ad, 1.0 / opt.tau);
-        if (!(std::min(ap, ad) > std::min(ap_c, ad_c))) {
-          bar.exchange_direction(kept);
-          ap = ap_c;
-          ad = ad_c;
-        }
-      } else {
-        bar.exchange_direction(kept);
-        ap = ap_c;
-        ad = ad_c;
-      }
-    }
+    safeguard_corrector(bar, kept, opt, sigma * mu, ap_aff, ad_aff, ap, ad);
     ap = std::min({1.0, opt.tau * ap, bar.max_primal_move()});
     ad = std::min(1.0, opt.tau * ad);
-    if (run.settings.verbose) {
-      double clo = 0.0, chi = 0.0;
-      int cw = -1;
-      bar.centrality(mu, clo, chi, cw);
-      std::fprintf(stderr, "barrier %s (primal-dual):   sigma = %.2e  step primal = %.3e  dual = %.3e  aff %.3e %.3e  xz/mu in [%.2e, %.2e] worst block %d (size %d) reg %d damped %d\n", phase,
-                   sigma, ap, ad, ap_aff, ad_aff, clo, chi, cw, cw >= 0 ? ip.blocks[cw].size : 0, int(bar.regularized()),
-                   int(bar.damped()));
-    }
+    if (run.settings.verbose) log_pd_step(bar, ip, phase, mu, sigma, ap, ad, ap_aff, ad_aff);
     last_damped = bar.damped();
     if (!(ap > opt.min_step) || !bar.pd_update(ap, ad))
       return give_up(PathOutcome::Stalled, "primal-dual step vanished; best gap bound " + fmt(best_bound));

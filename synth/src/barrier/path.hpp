@@ -80,7 +80,7 @@ std::string fmt(double v);
 /// `stop_after_step` ends the run early (phase 1: x strictly feasible); `after_center` may declare
 /// infeasibility (phase 1: the lower bound s − m/t > 0) by returning a message.
 PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
-                       const AfterCenter& after_center, const char* phase, double t_max = kInf);
+                       const AfterCenter& after_center, const char* phase);
 
 /// Primal–dual path following (HKM direction with Mehrotra's predictor–corrector; Helmberg,
 /// Rendl, Vanderbei & Wolkowicz 1996, Kojima et al. 1997, Monteiro 1997 — what SDPA does) on the
