@@ -166,6 +166,264 @@ void record_phase2(SolveResult& res, const PathReport& rep, const Barrier& bar, 
   res.residual_term = m.residual_term;
 }
 
+/// One call of the backend: phase 1 when the start is not strictly feasible, then phase 2, and
+/// the result. Each phase that ends the call sets res_ and returns false.
+class Solve {
+ public:
+  Solve(const Problem& problem, const SolverSettings& settings, Clock::time_point start)
+      : problem_(problem),
+        settings_(settings),
+        start_(start),
+        primal_dual_(settings.barrier.method == BarrierOptions::Method::PrimalDual),
+        run_{settings, start},
+        in_block_(problem.num_vars(), 0) {
+    res_.backend = "barrier";
+    // Which variables the blocks see; a variable no block sees only matters through c.
+    for (const Block& b : problem.blocks)
+      for (const Coef& cf : b.coefs)
+        if (cf.var >= 0) in_block_[cf.var] = 1;
+  }
+
+  SolveResult run() {
+    x_ = interior_start(problem_, settings_.x0);
+    if (problem_.has_bilinear()) {
+      set_status(res_, SolveStatus::NumericalError, BarrierCode::BilinearUnsupported,
+                 "barrier backend: affine problems only; use ipopt for max-alpha");
+      return finish();
+    }
+    if (unbounded_outside_blocks() && phase1()) phase2();
+    return finish();
+  }
+
+ private:
+  /// A variable no block sees, with c pushing it to an infinite bound: Unbounded, up front.
+  /// False then (res_ is set).
+  bool unbounded_outside_blocks() {
+    for (int j = 0; j < problem_.num_vars(); ++j) {
+      const Variable& v = problem_.vars[j];
+      if (in_block_[j] || v.lower == v.upper) continue;
+      const double cj = problem_.c(j);
+      if ((cj > 0.0 && !std::isfinite(v.lower)) || (cj < 0.0 && !std::isfinite(v.upper))) {
+        set_status(res_, SolveStatus::Unbounded, BarrierCode::Unbounded,
+                   "variable '" + v.name + "' is in no block, has c = " + fmt(cj) +
+                       " and no bound in its descent direction");
+        return false;
+      }
+    }
+    return true;
+  }
+
+  /// The chosen method on one phase's problem. Primal–dual is finished by the primal method from
+  /// its (strictly feasible) start when it stalls far from the tolerance: the primal stopping
+  /// rule needs no dual residual.
+  PathReport follow(Barrier& bar, const IProblem& ip, const StopAfterStep& stop, const AfterCenter& after,
+                    const char* phase) {
+    fell_back_ = false;
+    if (!primal_dual_) return follow_path(bar, ip, run_, stop, after, phase);
+    const Vec start = bar.x();
+    PathReport rep = follow_path_pd(bar, ip, run_, stop, after, phase);
+    if (rep.outcome != PathOutcome::Stalled && rep.outcome != PathOutcome::Singular) return rep;
+    // A stall close to the tolerance is rounding at the end of the path (the dual residual
+    // stops falling once Z is ill-conditioned): keep the best point with its gap bound, a
+    // Feasible result. A stall far from it is a failure of the method: the primal method
+    // from the start point (its stopping rule needs no dual residual).
+    if (rep.gap <= std::sqrt(settings_.tolerance) * std::max(1.0, std::abs(ip.c.dot(bar.x())))) return rep;
+    fell_back_ = true;
+    const std::string why = rep.detail;
+    if (!bar.set_point(start)) return rep;
+    rep = follow_path(bar, ip, run_, stop, after, phase);
+    rep.detail = why + "; the primal method from the start point" + (rep.detail.empty() ? "" : ": " + rep.detail);
+    return rep;
+  }
+
+  /// Phase 1 (only when the start is not strictly feasible): moves x_ strictly inside. False
+  /// when it ends the call.
+  bool phase1() {
+    const int N = problem_.num_vars();
+    const double v0 = worst_lambda_max(problem_, x_) + problem_.epsilon;
+    if (v0 < 0.0) return true;
+    std::vector<int> to_int(N, -1);
+    int nv = 0;
+    for (int j = 0; j < N; ++j)
+      if (in_block_[j] && problem_.vars[j].lower != problem_.vars[j].upper) to_int[j] = nv++;
+    Vec c1 = Vec::Zero(nv + 1);
+    c1(nv) = 1.0;
+    const IProblem ip1 = build_internal(problem_, to_int, x_, true, c1);
+    Barrier bar1(ip1, settings_.barrier);
+    Vec xi(nv + 1);
+    for (int j = 0; j < N; ++j)
+      if (to_int[j] >= 0) xi(to_int[j]) = x_(j);
+    xi(nv) = v0 + std::max(1.0, 0.1 * std::abs(v0));
+    if (!bar1.set_point(xi)) {
+      set_status(res_, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
+                 "phase 1: the shifted start point is not strictly feasible (rounding)");
+      return false;
+    }
+    double s_lower = -kInf;
+    // Stop as soon as x itself is strictly feasible with a margin: s < 0 implies it, but s
+    // bounds the worst block's λ_max + ε from above, so x is often well inside while s > 0
+    // (s is only a slack; phase 2 starts from x).
+    auto stop = [&](const Vec& z) { return z(nv) < 0.0 || bar1.feasible_without_s(z(nv)); };
+    // s* >= s − gap when gap is a true bound. The primal–dual path calls this first with its
+    // gap estimate and, when that would make a claim, again with a certified gap; so only the
+    // call that returns a claim sets s_lower (no maximum over estimates).
+    auto infeasible = [&](const Vec& z, double gap) -> std::string {
+      const double s = z(nv);
+      const double lower = s - gap;
+      if (lower > 0.0) {
+        s_lower = lower;
+        return "phase 1: no point satisfies every block with margin ε; optimum s* in [" +
+               fmt(s_lower) + ", " + fmt(s) + "] > 0 (s* = min over x of max_k λ_max(M_k) + ε)";
+      }
+      if (s >= 0.0 && gap <= settings_.tolerance * std::max(1.0, std::abs(s))) {
+        s_lower = lower;
+        return "phase 1: converged to s* = " + fmt(s) + " (lower bound " + fmt(s_lower) +
+               "): no strictly feasible point with margin ε";
+      }
+      return {};
+    };
+    const PathReport rep = follow(bar1, ip1, stop, infeasible, "phase 1");
+    for (int j = 0; j < N; ++j)
+      if (to_int[j] >= 0) x_(j) = bar1.x()(to_int[j]);
+    const double s = bar1.x()(nv);
+    res_.iterations = run_.iterations;
+    res_.phase1_iterations = run_.iterations;
+    res_.phase1_s = s;
+    if (s_lower > -kInf) res_.phase1_s_lower = s_lower;
+    return phase1_outcome(rep, s, s_lower);
+  }
+
+  /// Phase 1's path outcome: true to go on to phase 2, else sets the result.
+  bool phase1_outcome(const PathReport& rep, double s, double s_lower) {
+    switch (rep.outcome) {
+      case PathOutcome::Stopped: return true;
+      case PathOutcome::Infeasible:
+        set_status(res_, SolveStatus::Infeasible,
+                   s_lower > 0.0 ? BarrierCode::PhaseOneInfeasible : BarrierCode::NoStrictInterior, rep.detail);
+        return false;
+      case PathOutcome::Converged:  // gap closed with s >= 0 is handled by `infeasible`
+      case PathOutcome::Stalled:
+        set_status(res_, SolveStatus::NumericalError, BarrierCode::Stalled,
+                   "phase 1 stopped without a feasible point (s = " + fmt(s) +
+                       (rep.detail.empty() ? std::string(")") : "): " + rep.detail));
+        return false;
+      case PathOutcome::Unbounded:
+        set_status(res_, SolveStatus::NumericalError, BarrierCode::Unbounded,
+                   "phase 1 diverged (a variable grew beyond " + fmt(settings_.barrier.diverged) + ") with s = " + fmt(s));
+        return false;
+      case PathOutcome::IterationLimit:
+        set_status(res_, SolveStatus::IterationLimit, BarrierCode::IterationLimit,
+                   "iteration limit in phase 1 (s = " + fmt(s) + ")");
+        return false;
+      case PathOutcome::TimeLimit:
+        set_status(res_, SolveStatus::TimeLimit, BarrierCode::TimeLimit, "time limit in phase 1 (s = " + fmt(s) + ")");
+        return false;
+      case PathOutcome::Singular:
+        set_status(res_, SolveStatus::NumericalError, BarrierCode::FactorizationFailed, "phase 1: " + rep.detail);
+        return false;
+    }
+    return false;
+  }
+
+  /// Phase 2 from the strictly feasible x_: the central path of the problem's own objective.
+  void phase2() {
+    const int N = problem_.num_vars();
+    std::vector<int> to_int(N, -1);
+    int nv = 0;
+    for (int j = 0; j < N; ++j) {
+      const Variable& v = problem_.vars[j];
+      if (v.lower != v.upper && (in_block_[j] || problem_.c(j) != 0.0)) to_int[j] = nv++;
+    }
+    if (nv == 0) {
+      const bool ok = worst_lambda_max(problem_, x_) + problem_.epsilon < 0.0;
+      set_status(res_, ok ? SolveStatus::Optimal : SolveStatus::Infeasible, BarrierCode::TrivialProblem,
+                 ok ? "no free variable; every block holds" : "no free variable and a block fails");
+      return;
+    }
+    Vec c2(nv);
+    Vec xi(nv);
+    for (int j = 0; j < N; ++j)
+      if (to_int[j] >= 0) {
+        c2(to_int[j]) = problem_.c(j);
+        xi(to_int[j]) = x_(j);
+      }
+    const IProblem ip2 = build_internal(problem_, to_int, x_, false, c2);
+    Barrier bar2(ip2, settings_.barrier);
+    if (!bar2.set_point(xi)) {
+      set_status(res_, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
+                 "the phase-1 point is not strictly feasible for phase 2 (rounding)");
+      return;
+    }
+    if (c2.isZero(0.0)) {  // a feasibility problem: any strictly feasible point is optimal
+      set_status(res_, SolveStatus::Optimal, BarrierCode::Converged, "feasible point found (c = 0)");
+      res_.stop_reason = StopReason::FeasibilityProblem;
+      return;
+    }
+    const PathReport rep = follow(bar2, ip2, nullptr, nullptr, "phase 2");
+    for (int j = 0; j < N; ++j)
+      if (to_int[j] >= 0) x_(j) = bar2.x()(to_int[j]);
+    res_.iterations = run_.iterations;
+    record_phase2(res_, rep, bar2, primal_dual_ && !fell_back_);
+    phase2_outcome(rep);
+  }
+
+  /// Phase 2's path outcome as the result's status and message.
+  void phase2_outcome(const PathReport& rep) {
+    const bool pd = primal_dual_ && !fell_back_;
+    const std::string gap =
+        (pd ? "duality-gap bound tr(XZ) + w·slack (+ residual term) = " : "duality-gap bound m/t = ") + fmt(rep.gap);
+    switch (rep.outcome) {
+      case PathOutcome::Converged:
+        set_status(res_, SolveStatus::Optimal, BarrierCode::Converged,
+                   pd ? rep.converged_by
+                      : gap + " <= tolerance·max(1, |cᵀx|)" + (fell_back_ ? " (" + rep.detail + ")" : ""));
+        res_.stop_reason = rep.reason;
+        break;
+      case PathOutcome::Unbounded:
+        set_status(res_, SolveStatus::Unbounded, BarrierCode::Unbounded,
+                   "cᵀx = " + fmt(problem_.c.dot(x_)) + " or a variable diverged along the central path");
+        break;
+      case PathOutcome::IterationLimit:
+        set_status(res_, SolveStatus::IterationLimit, BarrierCode::IterationLimit,
+                   "iteration limit (feasible point, " + gap + ")");
+        break;
+      case PathOutcome::TimeLimit:
+        set_status(res_, SolveStatus::TimeLimit, BarrierCode::TimeLimit, "time limit (feasible point, " + gap + ")");
+        break;
+      case PathOutcome::Stalled:
+        set_status(res_, SolveStatus::Feasible, BarrierCode::Stalled, rep.detail + "; feasible point, last " + gap);
+        break;
+      case PathOutcome::Singular:
+        set_status(res_, SolveStatus::Feasible, BarrierCode::FactorizationFailed,
+                   rep.detail + "; feasible point, last " + gap);
+        break;
+      case PathOutcome::Stopped:
+      case PathOutcome::Infeasible:  // not produced without callbacks
+        set_status(res_, SolveStatus::NumericalError, BarrierCode::Stalled, "unexpected path outcome");
+        break;
+    }
+  }
+
+  /// The result at x_.
+  SolveResult finish() {
+    res_.x = x_;
+    res_.objective = problem_.c.dot(x_);
+    res_.worst_lambda_max = worst_lambda_max(problem_, x_);
+    res_.time_s = std::chrono::duration<double>(Clock::now() - start_).count();
+    return res_;
+  }
+
+  const Problem& problem_;
+  const SolverSettings& settings_;
+  Clock::time_point start_;
+  bool primal_dual_;
+  bool fell_back_ = false;  ///< the last follow() finished with the primal method
+  Run run_;
+  SolveResult res_;
+  Vec x_;
+  std::vector<char> in_block_;  ///< per variable: some block sees it
+};
+
 class BarrierBackend final : public Backend {
  public:
   std::string name() const override { return "barrier"; }
@@ -174,227 +432,10 @@ class BarrierBackend final : public Backend {
     const auto start = Clock::now();
     settings.validate();
     problem.validate();
-    const int N = problem.num_vars();
-    if (settings.x0.size() != 0 && settings.x0.size() != N)
-      throw std::invalid_argument("x0 has " + std::to_string(settings.x0.size()) +
-                                  " entries, the problem has " + std::to_string(N) + " variables");
-    const bool primal_dual = settings.barrier.method == BarrierOptions::Method::PrimalDual;
-    bool fell_back = false;
-    // Primal–dual, finished by the primal method from its (strictly feasible) point when it
-    // stalls: the primal stopping rule needs no dual residual.
-    auto follow = [&](Barrier& bar, const IProblem& ip, Run& run,
-                      const StopAfterStep& stop, const AfterCenter& after, const char* phase) {
-      if (!primal_dual) return follow_path(bar, ip, run, stop, after, phase);
-      const Vec start = bar.x();
-      PathReport rep = follow_path_pd(bar, ip, run, stop, after, phase);
-      if (rep.outcome != PathOutcome::Stalled && rep.outcome != PathOutcome::Singular) return rep;
-      // A stall close to the tolerance is rounding at the end of the path (the dual residual
-      // stops falling once Z is ill-conditioned): keep the best point with its gap bound, a
-      // Feasible result. A stall far from it is a failure of the method: the primal method
-      // from the start point (its stopping rule needs no dual residual).
-      if (rep.gap <= std::sqrt(settings.tolerance) * std::max(1.0, std::abs(ip.c.dot(bar.x())))) return rep;
-      fell_back = true;
-      const std::string why = rep.detail;
-      if (!bar.set_point(start)) return rep;
-      rep = follow_path(bar, ip, run, stop, after, phase);
-      rep.detail = why + "; the primal method from the start point" + (rep.detail.empty() ? "" : ": " + rep.detail);
-      return rep;
-    };
-    SolveResult res;
-    res.backend = name();
-    auto finish = [&](SolveResult& r, const Vec& x) -> SolveResult {
-      r.x = x;
-      r.objective = problem.c.dot(x);
-      r.worst_lambda_max = worst_lambda_max(problem, x);
-      r.time_s = std::chrono::duration<double>(Clock::now() - start).count();
-      return r;
-    };
-
-    Vec x = interior_start(problem, settings.x0);
-    if (problem.has_bilinear()) {
-      set_status(res, SolveStatus::NumericalError, BarrierCode::BilinearUnsupported,
-                 "barrier backend: affine problems only; use ipopt for max-alpha");
-      return finish(res, x);
-    }
-
-    // Which variables the blocks see; a variable no block sees only matters through c.
-    std::vector<char> in_block(N, 0);
-    for (const Block& b : problem.blocks)
-      for (const Coef& cf : b.coefs)
-        if (cf.var >= 0) in_block[cf.var] = 1;
-    for (int j = 0; j < N; ++j) {
-      const Variable& v = problem.vars[j];
-      if (in_block[j] || v.lower == v.upper) continue;
-      const double cj = problem.c(j);
-      if ((cj > 0.0 && !std::isfinite(v.lower)) || (cj < 0.0 && !std::isfinite(v.upper))) {
-        set_status(res, SolveStatus::Unbounded, BarrierCode::Unbounded,
-                   "variable '" + v.name + "' is in no block, has c = " + fmt(cj) +
-                       " and no bound in its descent direction");
-        return finish(res, x);
-      }
-    }
-
-    Run run{settings, start};
-
-    // ---- phase 1 (only when x0 is not strictly feasible) ----
-    const double v0 = worst_lambda_max(problem, x) + problem.epsilon;
-    if (!(v0 < 0.0)) {
-      std::vector<int> to_int(N, -1);
-      int nv = 0;
-      for (int j = 0; j < N; ++j)
-        if (in_block[j] && problem.vars[j].lower != problem.vars[j].upper) to_int[j] = nv++;
-      Vec c1 = Vec::Zero(nv + 1);
-      c1(nv) = 1.0;
-      const IProblem ip1 = build_internal(problem, to_int, x, true, c1);
-      Barrier bar1(ip1, settings.barrier);
-      Vec xi(nv + 1);
-      for (int j = 0; j < N; ++j)
-        if (to_int[j] >= 0) xi(to_int[j]) = x(j);
-      xi(nv) = v0 + std::max(1.0, 0.1 * std::abs(v0));
-      if (!bar1.set_point(xi)) {
-        set_status(res, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
-                   "phase 1: the shifted start point is not strictly feasible (rounding)");
-        return finish(res, x);
-      }
-      double s_lower = -kInf;
-      // Stop as soon as x itself is strictly feasible with a margin: s < 0 implies it, but s
-      // bounds the worst block's λ_max + ε from above, so x is often well inside while s > 0
-      // (s is only a slack; phase 2 starts from x).
-      auto stop = [&](const Vec& z) { return z(nv) < 0.0 || bar1.feasible_without_s(z(nv)); };
-      // s* >= s − gap when gap is a true bound. The primal–dual path calls this first with its
-      // gap estimate and, when that would make a claim, again with a certified gap; so only the
-      // call that returns a claim sets s_lower (no maximum over estimates).
-      auto infeasible = [&](const Vec& z, double gap) -> std::string {
-        const double s = z(nv);
-        const double lower = s - gap;
-        if (lower > 0.0) {
-          s_lower = lower;
-          return "phase 1: no point satisfies every block with margin ε; optimum s* in [" +
-                 fmt(s_lower) + ", " + fmt(s) + "] > 0 (s* = min over x of max_k λ_max(M_k) + ε)";
-        }
-        if (s >= 0.0 && gap <= settings.tolerance * std::max(1.0, std::abs(s))) {
-          s_lower = lower;
-          return "phase 1: converged to s* = " + fmt(s) + " (lower bound " + fmt(s_lower) +
-                 "): no strictly feasible point with margin ε";
-        }
-        return {};
-      };
-      const PathReport rep = follow(bar1, ip1, run, stop, infeasible, "phase 1");
-      for (int j = 0; j < N; ++j)
-        if (to_int[j] >= 0) x(j) = bar1.x()(to_int[j]);
-      res.iterations = run.iterations;
-      res.phase1_iterations = run.iterations;
-      res.phase1_s = bar1.x()(nv);
-      if (s_lower > -kInf) res.phase1_s_lower = s_lower;
-      switch (rep.outcome) {
-        case PathOutcome::Stopped: break;
-        case PathOutcome::Infeasible:
-          set_status(res, SolveStatus::Infeasible,
-                     s_lower > 0.0 ? BarrierCode::PhaseOneInfeasible : BarrierCode::NoStrictInterior,
-                     rep.detail);
-          return finish(res, x);
-        case PathOutcome::Converged:  // gap closed with s >= 0 is handled by `infeasible`
-        case PathOutcome::Stalled:
-          set_status(res, SolveStatus::NumericalError, BarrierCode::Stalled,
-                     "phase 1 stopped without a feasible point (s = " + fmt(bar1.x()(nv)) +
-                         (rep.detail.empty() ? std::string(")") : "): " + rep.detail));
-          return finish(res, x);
-        case PathOutcome::Unbounded:
-          set_status(res, SolveStatus::NumericalError, BarrierCode::Unbounded,
-                     "phase 1 diverged (a variable grew beyond " + fmt(settings.barrier.diverged) + ") with s = " + fmt(bar1.x()(nv)));
-          return finish(res, x);
-        case PathOutcome::IterationLimit:
-          set_status(res, SolveStatus::IterationLimit, BarrierCode::IterationLimit,
-                     "iteration limit in phase 1 (s = " + fmt(bar1.x()(nv)) + ")");
-          return finish(res, x);
-        case PathOutcome::TimeLimit:
-          set_status(res, SolveStatus::TimeLimit, BarrierCode::TimeLimit,
-                     "time limit in phase 1 (s = " + fmt(bar1.x()(nv)) + ")");
-          return finish(res, x);
-        case PathOutcome::Singular:
-          set_status(res, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
-                     "phase 1: " + rep.detail);
-          return finish(res, x);
-      }
-    }
-
-    // ---- phase 2 ----
-    std::vector<int> to_int(N, -1);
-    int nv = 0;
-    for (int j = 0; j < N; ++j) {
-      const Variable& v = problem.vars[j];
-      if (v.lower != v.upper && (in_block[j] || problem.c(j) != 0.0)) to_int[j] = nv++;
-    }
-    if (nv == 0) {
-      const bool ok = worst_lambda_max(problem, x) + problem.epsilon < 0.0;
-      set_status(res, ok ? SolveStatus::Optimal : SolveStatus::Infeasible, BarrierCode::TrivialProblem,
-                 ok ? "no free variable; every block holds" : "no free variable and a block fails");
-      return finish(res, x);
-    }
-    Vec c2(nv);
-    Vec xi(nv);
-    for (int j = 0; j < N; ++j)
-      if (to_int[j] >= 0) {
-        c2(to_int[j]) = problem.c(j);
-        xi(to_int[j]) = x(j);
-      }
-    const IProblem ip2 = build_internal(problem, to_int, x, false, c2);
-    Barrier bar2(ip2, settings.barrier);
-    if (!bar2.set_point(xi)) {
-      set_status(res, SolveStatus::NumericalError, BarrierCode::FactorizationFailed,
-                 "the phase-1 point is not strictly feasible for phase 2 (rounding)");
-      return finish(res, x);
-    }
-    auto copy_back = [&]() {
-      for (int j = 0; j < N; ++j)
-        if (to_int[j] >= 0) x(j) = bar2.x()(to_int[j]);
-    };
-    if (c2.isZero(0.0)) {  // a feasibility problem: any strictly feasible point is optimal
-      set_status(res, SolveStatus::Optimal, BarrierCode::Converged, "feasible point found (c = 0)");
-      res.stop_reason = StopReason::FeasibilityProblem;
-      return finish(res, x);
-    }
-    fell_back = false;
-    const PathReport rep = follow(bar2, ip2, run, nullptr, nullptr, "phase 2");
-    copy_back();
-    res.iterations = run.iterations;
-    record_phase2(res, rep, bar2, primal_dual && !fell_back);
-    const std::string gap =
-        (primal_dual && !fell_back ? "duality-gap bound tr(XZ) + w·slack (+ residual term) = " : "duality-gap bound m/t = ") +
-        fmt(rep.gap);
-    switch (rep.outcome) {
-      case PathOutcome::Converged:
-        set_status(res, SolveStatus::Optimal, BarrierCode::Converged,
-                   primal_dual && !fell_back ? rep.converged_by
-                                             : gap + " <= tolerance·max(1, |cᵀx|)" + (fell_back ? " (" + rep.detail + ")" : ""));
-        res.stop_reason = rep.reason;
-        break;
-      case PathOutcome::Unbounded:
-        set_status(res, SolveStatus::Unbounded, BarrierCode::Unbounded,
-                   "cᵀx = " + fmt(problem.c.dot(x)) + " or a variable diverged along the central path");
-        break;
-      case PathOutcome::IterationLimit:
-        set_status(res, SolveStatus::IterationLimit, BarrierCode::IterationLimit,
-                   "iteration limit (feasible point, " + gap + ")");
-        break;
-      case PathOutcome::TimeLimit:
-        set_status(res, SolveStatus::TimeLimit, BarrierCode::TimeLimit,
-                   "time limit (feasible point, " + gap + ")");
-        break;
-      case PathOutcome::Stalled:
-        set_status(res, SolveStatus::Feasible, BarrierCode::Stalled,
-                   rep.detail + "; feasible point, last " + gap);
-        break;
-      case PathOutcome::Singular:
-        set_status(res, SolveStatus::Feasible, BarrierCode::FactorizationFailed,
-                   rep.detail + "; feasible point, last " + gap);
-        break;
-      case PathOutcome::Stopped:
-      case PathOutcome::Infeasible:  // not produced without callbacks
-        set_status(res, SolveStatus::NumericalError, BarrierCode::Stalled, "unexpected path outcome");
-        break;
-    }
-    return finish(res, x);
+    if (settings.x0.size() != 0 && settings.x0.size() != problem.num_vars())
+      throw std::invalid_argument("x0 has " + std::to_string(settings.x0.size()) + " entries, the problem has " +
+                                  std::to_string(problem.num_vars()) + " variables");
+    return Solve(problem, settings, start).run();
   }
 };
 
