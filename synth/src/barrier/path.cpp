@@ -193,7 +193,6 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
       if (lambda2 < opt.decrement_floor && lambda2 >= 0.5 * prev_lambda2) break;  // rounding floor
       prev_lambda2 = lambda2;
     }
-    rep.t = t;
     rep.gap = ip.barrier_parameter / t;
     const double obj = ip.c.dot(bar.x());
     if (run.settings.verbose)
@@ -253,7 +252,6 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     const double bound = gap + measures.residual_term;
     const double obj = ip.c.dot(bar.x());
     rep.gap = bound;
-    rep.t = m / gap;
     if (run.settings.verbose)
       std::fprintf(stderr, "barrier %s (primal-dual): c'x = %.10e  gap = %.3e  |r|_inf = %.3e  bound = %.3e  steps = %d\n",
                    phase, obj, gap, measures.dual_residual, bound, run.iterations);

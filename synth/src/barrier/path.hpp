@@ -32,7 +32,6 @@ enum class PathOutcome { Converged, Stopped, Unbounded, IterationLimit, TimeLimi
 
 struct PathReport {
   PathOutcome outcome = PathOutcome::Converged;
-  double t = 0.0;
   double gap = kInf;    ///< m/t at the last completed centring (primal–dual: the gap estimate, a bound when r = 0)
   StopReason reason = StopReason::NotRun;  ///< Converged: which test passed
   std::string converged_by;  ///< primal–dual Converged: which test passed, with its numbers
