@@ -99,7 +99,8 @@ pipeline::Settings to_pipeline_settings(const DesignCommand& o) {
   s.solver.time_limit_s = o.time_limit;
   s.solver.tolerance = o.tolerance;
   s.solver.verbose = o.verbose;
-  s.solver.algorithm = o.algorithm;
+  // --algorithm names an algorithm of the backend that will run (auto resolved first).
+  synth::set_algorithm(s.solver, pipeline::resolve_backend(o.backend, s.design), o.algorithm);
   s.beta.seed = static_cast<unsigned>(o.seed);
   s.beta.max_evaluations = o.beta_evaluations;
   s.validate();
@@ -321,7 +322,9 @@ Runner add_design(CLI::App& app) {
                  "none | auto: balance the states by a power-of-2 diagonal scaling x = D x~ before solving "
                  "(exact for nominal, dmvt, structured; refused for lipschitz); the gains file is in the original "
                  "coordinates and certified there");
-  app.add_option("--algorithm", o->algorithm, "Backend algorithm (nlopt: LD_SLSQP | LD_MMA | LD_CCSAQ)");
+  app.add_option("--algorithm", o->algorithm,
+                 "Backend algorithm (barrier: primal-dual | primal; ipopt: monotone | adaptive; nlopt: LD_SLSQP | "
+                 "LD_MMA | LD_CCSAQ)");
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
