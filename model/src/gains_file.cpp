@@ -33,8 +33,19 @@ using nlohmann::json;
 namespace {
 
 [[noreturn]] void fail(const std::string& field, const std::string& what) {
-  // Keys and strings come from the file: no control character may reach the message.
-  throw GainsFileError(detail::printable((field.empty() ? std::string("(root)") : field) + ": " + what));
+  detail::fail_field<GainsFileError>(field, what);
+}
+double get_json_number(const json& j, const std::string& field) { return detail::get_json_number<GainsFileError>(j, field); }
+double get_finite(const json& j, const std::string& field) { return detail::get_finite<GainsFileError>(j, field); }
+std::string get_string(const json& j, const std::string& field) { return detail::get_string<GainsFileError>(j, field); }
+using detail::is_fingerprint;
+
+Mat get_matrix(const json& j, const std::string& field) {
+  try {
+    return matrix_from_json(j, field);
+  } catch (const ModelFileError& e) {
+    throw GainsFileError(e.what());
+  }
 }
 
 /// The condition names of the shared table (condition.hpp).
@@ -50,57 +61,8 @@ const std::vector<std::string> kKeys = {
     "P", "G", "common_gain", "alpha", "beta", "beta_required", "beta_required_lower", "margin", "verdict",
     "backend", "solve_time_s", "total_time_s", "iterations", "cond_P", "active_bounds"};
 
-std::string join_list(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-
-bool one_of(const std::string& s, const std::vector<std::string>& v) {
-  return std::find(v.begin(), v.end(), s) != v.end();
-}
-
-/// NaN is written as null (JSON has no NaN) and read back as NaN.
-
-double get_json_number(const json& j, const std::string& field) {
-  if (j.is_null()) return std::numeric_limits<double>::quiet_NaN();
-  if (j.is_number()) {
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(field, "number out of range (" + j.dump() + ")");
-    return v;
-  }
-  if (j.is_string()) fail(field, "expected a number or null (null stands for NaN), got the string \"" + j.get<std::string>() + "\"");
-  fail(field, std::string("expected a number or null, got ") + j.type_name());
-}
-
-double get_finite(const json& j, const std::string& field) {
-  if (j.is_null()) fail(field, "null (NaN) is not allowed here");
-  return get_json_number(j, field);
-}
-
-/// Every string of a gains file is printed by verify/simulate (names, backend, bounds): no
-/// control characters.
-std::string get_string(const json& j, const std::string& field) {
-  if (!j.is_string()) fail(field, std::string("expected a string, got ") + j.type_name());
-  std::string s = j.get<std::string>();
-  if (detail::has_control_character(s)) fail(field, "'" + s + "' contains a control character");
-  return s;
-}
-
-Mat get_matrix(const json& j, const std::string& field) {
-  try {
-    return matrix_from_json(j, field);
-  } catch (const ModelFileError& e) {
-    throw GainsFileError(e.what());
-  }
-}
-
-bool is_fingerprint(const std::string& s) {
-  const std::string prefix = "fnv1a64:";
-  if (s.size() != prefix.size() + 16 || s.compare(0, prefix.size(), prefix) != 0) return false;
-  return std::all_of(s.begin() + static_cast<std::ptrdiff_t>(prefix.size()), s.end(),
-                     [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
-}
+using detail::join_list;
+using detail::one_of;
 
 void check_nonneg_or_nan(double v, const std::string& field) {
   if (std::isnan(v)) return;
@@ -222,21 +184,7 @@ json gains_to_json(const GainsFile& g) {
 
 GainsFile gains_from_json(const json& j) {
   if (!j.is_object()) fail("", std::string("expected a JSON object, got ") + j.type_name());
-  // The version first: a newer file may well have keys this version does not know.
-  const auto v = j.find("schema_version");
-  if (v == j.end()) fail("schema_version", "missing (not a tsobs gains file, or written before versioning)");
-  if (!v->is_number_integer()) fail("schema_version", "expected an integer, got " + detail::describe_json(*v));
-  // Compared without get<long long>(), which would wrap an unsigned beyond LLONG_MAX to a
-  // negative (so "too old") version.
-  const bool newer = v->is_number_unsigned() ? v->get<unsigned long long>() > static_cast<unsigned long long>(kGainsSchemaVersion)
-                                             : v->get<long long>() > kGainsSchemaVersion;
-  if (newer)
-    fail("schema_version", "the file has schema version " + v->dump() + ", this tsobs (" +
-                               TSOBS_VERSION + ") reads up to version " + std::to_string(kGainsSchemaVersion) +
-                               ": upgrade tsobs to read it");
-  const long long version = v->get<long long>();  // now in [LLONG_MIN, kGainsSchemaVersion]
-  if (version < 1) fail("schema_version", std::to_string(version) + " is not a valid schema version (versions start at 1)");
-
+  const int version = detail::check_schema_version<GainsFileError>(j, kGainsSchemaVersion, "gains file", TSOBS_VERSION);
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!one_of(it.key(), kKeys)) fail(it.key(), "unknown key for gains schema version 1 (expected one of: " + join_list(kKeys) + ")");
   auto require = [&](const char* key) -> const json& {
@@ -246,7 +194,7 @@ GainsFile gains_from_json(const json& j) {
   };
 
   GainsFile g;
-  g.schema_version = static_cast<int>(version);
+  g.schema_version = version;
   g.model_fingerprint = get_string(require("model_fingerprint"), "model_fingerprint");
   g.condition = get_string(require("condition"), "condition");
   g.objective = get_string(require("objective"), "objective");

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include <cerrno>
+#include <cmath>
+#include <limits>
 #include <cstddef>
 #include <cstring>
 #include <filesystem>
@@ -216,6 +218,86 @@ nlohmann::json parse_file_json(const std::string& text, const std::string& sourc
                   ": " + printable(e.what()) + (e.byte ? " (byte " + std::to_string(e.byte) + ")" : ""));
     throw Error((field.empty() ? std::string("(root)") : field) + ": " + printable(e.what()) + " (in " + source + ")");
   }
+}
+
+// ---- Fields of tsobs' own JSON files (gains files, dual certificates) ---------------------------
+// Error is the file's exception type (a std::invalid_argument); messages name the field.
+
+inline std::string join_list(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+inline bool one_of(const std::string& s, const std::vector<std::string>& v) {
+  for (const auto& x : v)
+    if (x == s) return true;
+  return false;
+}
+
+template <class Error>
+[[noreturn]] void fail_field(const std::string& field, const std::string& what) {
+  // Keys and strings come from the file: no control character may reach the message.
+  throw Error(printable((field.empty() ? std::string("(root)") : field) + ": " + what));
+}
+
+/// A number, or null read back as NaN (JSON has no NaN; tsobs writes NaN as null).
+template <class Error>
+double get_json_number(const nlohmann::json& j, const std::string& field) {
+  if (j.is_null()) return std::numeric_limits<double>::quiet_NaN();
+  if (j.is_number()) {
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) fail_field<Error>(field, "number out of range (" + j.dump() + ")");
+    return v;
+  }
+  if (j.is_string())
+    fail_field<Error>(field, "expected a number or null (null stands for NaN), got the string \"" +
+                                 j.get<std::string>() + "\"");
+  fail_field<Error>(field, std::string("expected a number or null, got ") + j.type_name());
+}
+
+template <class Error>
+double get_finite(const nlohmann::json& j, const std::string& field) {
+  if (j.is_null()) fail_field<Error>(field, "null (NaN) is not allowed here");
+  return get_json_number<Error>(j, field);
+}
+
+/// Every string of these files is printed by the commands that read them: no control characters.
+template <class Error>
+std::string get_string(const nlohmann::json& j, const std::string& field) {
+  if (!j.is_string()) fail_field<Error>(field, std::string("expected a string, got ") + j.type_name());
+  std::string s = j.get<std::string>();
+  if (has_control_character(s)) fail_field<Error>(field, "'" + s + "' contains a control character");
+  return s;
+}
+
+/// "fnv1a64:" and 16 lower-case hex digits (model_fingerprint).
+inline bool is_fingerprint(const std::string& s) {
+  const std::string prefix = "fnv1a64:";
+  if (s.size() != prefix.size() + 16 || s.compare(0, prefix.size(), prefix) != 0) return false;
+  for (std::size_t i = prefix.size(); i < s.size(); ++i)
+    if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f'))) return false;
+  return true;
+}
+
+/// The "schema_version" of a file of kind `what` (read first: a newer file may well have keys this
+/// version does not know), in [1, newest]. Compared without get<long long>(), which would wrap an
+/// unsigned beyond LLONG_MAX to a negative (so "too old") version.
+template <class Error>
+int check_schema_version(const nlohmann::json& j, int newest, const char* what, const char* tool_version) {
+  const auto v = j.find("schema_version");
+  if (v == j.end())
+    fail_field<Error>("schema_version", std::string("missing (not a tsobs ") + what + ", or written before versioning)");
+  if (!v->is_number_integer()) fail_field<Error>("schema_version", "expected an integer, got " + describe_json(*v));
+  const bool newer = v->is_number_unsigned() ? v->get<unsigned long long>() > static_cast<unsigned long long>(newest)
+                                             : v->get<long long>() > newest;
+  if (newer)
+    fail_field<Error>("schema_version", "the file has schema version " + v->dump() + ", this tsobs (" + tool_version +
+                                            ") reads up to version " + std::to_string(newest) + ": upgrade tsobs to read it");
+  const long long version = v->get<long long>();  // now in [LLONG_MIN, newest]
+  if (version < 1)
+    fail_field<Error>("schema_version", std::to_string(version) + " is not a valid schema version (versions start at 1)");
+  return static_cast<int>(version);
 }
 
 }  // namespace tsobs::detail

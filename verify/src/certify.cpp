@@ -17,6 +17,8 @@
 // This file must never include anything from synth/ (docs/design.md §9).
 
 #include "tsobs/verify/certify.hpp"
+
+#include "tracked.hpp"
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/format.hpp"
 
@@ -38,79 +40,7 @@ namespace tsobs::verify {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-/// Unit roundoff u = 2^-53 of round-to-nearest double arithmetic (Higham's u, Rump's eps).
-constexpr double kU = std::numeric_limits<double>::epsilon() / 2.0;
-/// Smallest positive subnormal: the absolute error of a product in the underflow range is <= η/2.
-constexpr double kEta = std::numeric_limits<double>::denorm_min();
-/// The bounds below are themselves evaluated in floating point (nonnegative sums and products,
-/// at most a few thousand operations, relative error < 1e-12); enlarging them by 1e-6 relative
-/// covers that, so each computed bound is a true upper bound.
-constexpr double kBoundSafety = 1.0 + 1e-6;
-
-/// γ_k = k u / (1 − k u) (Higham 2002, Lemma 3.1).
-double gamma_k(int k) {
-  const double ku = static_cast<double>(k) * kU;
-  return ku / (1.0 - ku);
-}
-
-/// A computed matrix together with an entrywise bound of its distance to the exact one.
-struct Tracked {
-  Mat v;  ///< computed value
-  Mat r;  ///< |exact − v| <= r entrywise
-};
-
-Tracked exact(const Mat& m) { return {m, Mat::Zero(m.rows(), m.cols())}; }
-
-Tracked transpose(const Tracked& x) { return {x.v.transpose(), x.r.transpose()}; }
-
-/// Z = fl(X Y) by explicit dot products (any summation order is covered by the bound).
-/// exact XY − fl(X̂Ŷ) = (X̂Ŷ − fl(X̂Ŷ)) + dX Ŷ + X̂ dY + dX dY, and
-/// |X̂Ŷ − fl(X̂Ŷ)| <= γ_k |X̂||Ŷ| + k η (Higham 2002, Eq. 3.13, plus the underflow term).
-Tracked mul(const Tracked& x, const Tracked& y) {
-  const Eigen::Index rows = x.v.rows(), cols = y.v.cols(), k = x.v.cols();
-  Mat z(rows, cols);
-  for (Eigen::Index i = 0; i < rows; ++i)
-    for (Eigen::Index j = 0; j < cols; ++j) {
-      double s = 0.0;
-      for (Eigen::Index l = 0; l < k; ++l) s += x.v(i, l) * y.v(l, j);
-      z(i, j) = s;
-    }
-  const Mat ax = x.v.cwiseAbs(), ay = y.v.cwiseAbs();
-  Mat r = gamma_k(static_cast<int>(k)) * (ax * ay) + x.r * ay + ax * y.r + x.r * y.r;
-  r.array() += static_cast<double>(k) * kEta;
-  return {z, r};
-}
-
-/// Z = fl(X + sign·Y): |fl(a + b) − (a + b)| <= u |a + b| <= u (|a| + |b|) (additions are exact
-/// in the underflow range, so no η term).
-Tracked add(const Tracked& x, const Tracked& y, double sign = 1.0) {
-  Mat z = x.v + sign * y.v;
-  Mat r = kU * (x.v.cwiseAbs() + y.v.cwiseAbs()) + x.r + y.r;
-  return {z, r};
-}
-
-/// A scalar known up to an error: exact s ∈ [value − err, value + err].
-struct Scalar {
-  double value;
-  double err;
-};
-
-/// Z = fl(ŝ X̂): exact sX − fl(ŝX̂) = (ŝX̂ − fl(ŝX̂)) + ŝ dX + ds X̂ + ds dX.
-Tracked scale(const Scalar& s, const Tracked& x) {
-  Mat z = s.value * x.v;
-  const Mat ax = x.v.cwiseAbs();
-  Mat r = kU * std::abs(s.value) * ax + std::abs(s.value) * x.r + s.err * (ax + x.r);
-  r.array() += kEta;
-  return {z, r};
-}
-
-Tracked block2x2(const Tracked& a, const Tracked& b, const Tracked& c, const Tracked& d) {
-  const Eigen::Index n1 = a.v.rows(), n2 = d.v.rows();
-  Tracked m{Mat(n1 + n2, n1 + n2), Mat(n1 + n2, n1 + n2)};
-  m.v << a.v, b.v, c.v, d.v;
-  m.r << a.r, b.r, c.r, d.r;
-  return m;
-}
+using namespace detail;  // Tracked arithmetic and its constants (tracked.hpp)
 
 double rump_shift_unchecked(const Mat& S, double extra);
 
