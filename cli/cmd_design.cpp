@@ -17,6 +17,7 @@
 #include "design_options.hpp"
 #include "print.hpp"
 
+#include "tsobs/model/certificate_file.hpp"
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
@@ -40,6 +41,7 @@ struct DesignCommand {
   std::string backend = "auto";
   std::string output;
   std::string report_path;
+  std::string certificate;
   bool json = false;
   bool verbose = false;
   double time_limit = 600.0;
@@ -134,6 +136,27 @@ void report_not_detectable(std::ostream& rep, nlohmann::json& j, const pipeline:
   j["iterations"] = 0;
 }
 
+/// The verdict lines of an infeasibility certificate (re-checked by verify).
+void report_infeasibility(std::ostream& rep, const verify::InfeasibilityProof& p) {
+  rep << "Verdict: INFEASIBLE - " << p.message << "\n";
+  rep << "  dual (Farkas) certificate of the barrier, re-checked by verify from the model and the certificate: it "
+         "covers "
+      << p.covers << (p.all_designs ? "" : " (not: every P and every gain)") << "\n";
+}
+
+/// The certificate's JSON (`certificate` of design and verify).
+nlohmann::json infeasibility_json(const verify::InfeasibilityProof& p) {
+  return {{"kind", "farkas"},
+          {"proved", p.proved},
+          {"covers", p.covers},
+          {"all_designs", p.all_designs},
+          {"bound_p", json_number(p.bound_p)},
+          {"bound_w", json_number(p.bound_w)},
+          {"bound_k_max", json_number(p.bound_k_max)},
+          {"margin_lower", json_number(p.margin_lower)},
+          {"message", p.message}};
+}
+
 /// The report of the design a backend returned (finished or stopped).
 void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result& r, const pipeline::Settings& s) {
   const GainsFile& g = *r.gains;
@@ -149,7 +172,7 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
     for (const auto& b : r.limits) rep << " [" << b << "]";
     rep << "\n";
   }
-  if (s.design.objective != synth::Objective::Feasible && r.finished) {
+  if (s.design.objective != synth::Objective::Feasible && r.verified()) {
     const bool user_bounds = s.design.bound_p || s.design.bound_w;
     if (!r.limits.empty())
       rep << "Optimum: at the bounds listed above - the plant's supremum may be larger (or unbounded); the "
@@ -159,7 +182,7 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
              "approached as the gains grow, the backend may stop short of it; the value above is what is "
              "certified.\n";
   }
-  if (condition_info(s.design.condition).has_beta && std::isfinite(r.beta_required))
+  if (condition_info(s.design.condition).has_beta && std::isfinite(r.beta_required) && r.verdict != verify::Verdict::Infeasible)
     rep << "  beta* / beta_required = " << fmt(g.beta / r.beta_required, 4) << "\n";
   if (r.scaled_certificate)
     rep << "  in the scaled coordinates: " << verify::to_string(r.scaled_certificate->verdict) << ", margin "
@@ -171,7 +194,10 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
                 *std::min_element(r.scaling->exponents.begin(), r.scaling->exponents.end()))
         << "); a smaller --bound-p (a better conditioned P~) may keep them provable in the original "
            "coordinates\n";
-  if (r.finished) {
+  if (r.verdict == verify::Verdict::Infeasible && r.infeasibility) {
+    rep << "  the point the backend ended at: " << cert.message << "\n";
+    report_infeasibility(rep, *r.infeasibility);
+  } else if (r.finished) {
     rep << "Verdict: " << verify::to_string(r.verdict) << " - " << cert.message << "\n";
   } else {
     rep << "Verdict: inconclusive - the run was stopped (" << synth::to_string(r.run.result.status)
@@ -179,8 +205,23 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
         << (r.point_verified ? "would verify" : "does not verify either") << " (" << cert.message << ")\n";
   }
   rep << "  margin " << fmt(cert.margin, 4) << " against a rounding bound of " << fmt(cert.proof_bound, 3) << "\n";
+  if (r.interval) {
+    const pipeline::ObjectiveInterval& iv = *r.interval;
+    rep << "Optimum: " << iv.units << "* in [" << fmt(iv.lower, 10) << ", " << fmt(iv.upper, 10)
+        << "] (certified; relative width " << fmt(iv.relative_width, 3) << "): " << r.optimality
+        << (r.optimality == "contradicted" ? " - the backend reported optimal, the certified bound says otherwise" : "")
+        << "\n    the upper bound holds for " << iv.covers << "\n";
+  } else if (r.verified() && r.optimality == "unbounded") {
+    rep << "Optimum: unbounded - the problem is homogeneous without bounds (every margin is reached by scaling P "
+           "and the gains); the design above is the first point that verifies\n";
+  } else if (r.verified() && s.design.objective != synth::Objective::Feasible) {
+    rep << "Optimum: " << r.optimality << " - no certified bound on the other side (the run has no dual point)\n";
+  }
   rep << "Observer guarantee: " << (r.observer_proved ? "PROVED" : "NOT proved") << " - "
-      << (r.finished ? cert.guarantee : std::string("nothing is claimed for a stopped run")) << "\n";
+      << (r.verdict == verify::Verdict::Infeasible ? std::string("no design exists")
+          : r.finished                              ? cert.guarantee
+                                                    : std::string("nothing is claimed for a stopped run"))
+      << "\n";
   j["alpha"] = g.alpha;
   j["beta"] = json_number(g.beta);
   j["margin"] = cert.margin;
@@ -192,6 +233,11 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
   j["message"] = cert.message;
   j["stopped_point_verdict"] = verify::to_string(cert.verdict);
   if (r.scaled_certificate) j["scaled_verdict"] = verify::to_string(r.scaled_certificate->verdict);
+  j["optimality"] = r.optimality;
+  j["objective_lower"] = r.interval ? json_number(r.interval->lower) : nlohmann::json(nullptr);
+  j["objective_upper"] = r.interval ? json_number(r.interval->upper) : nlohmann::json(nullptr);
+  j["objective_relative_width"] = r.interval ? json_number(r.interval->relative_width) : nlohmann::json(nullptr);
+  j["objective_units"] = r.interval ? nlohmann::json(r.interval->units) : nlohmann::json(nullptr);
 }
 
 int run_design(const DesignCommand& o) {
@@ -199,6 +245,7 @@ int run_design(const DesignCommand& o) {
   const pipeline::Settings settings = to_pipeline_settings(o);
   if (!o.output.empty()) check_output_path(o.output, "--output");
   if (!o.report_path.empty()) check_output_path(o.report_path, "--report");
+  if (!o.certificate.empty()) check_output_path(o.certificate, "--certificate");
   const pipeline::Result r = pipeline::run_design(model, settings);
   const synth::DesignSettings& ds = settings.design;
   const ConditionInfo& info = condition_info(ds.condition);
@@ -257,7 +304,11 @@ int run_design(const DesignCommand& o) {
     j["solve_time_s"] = r.run.solve_time_s;
     j["beta_required"] = json_number(r.beta_required);
     j["beta_required_lower"] = json_number(r.beta_required_lower);
-    if (r.outcome == pipeline::Outcome::NoDesign) {
+    if (r.outcome == pipeline::Outcome::NoDesign && r.verdict == verify::Verdict::Infeasible) {
+      report_infeasibility(rep, *r.infeasibility);
+      for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;
+      if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
+    } else if (r.outcome == pipeline::Outcome::NoDesign) {
       rep << "Verdict: INCONCLUSIVE - the backend returned no usable point.\n";
       for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
@@ -271,6 +322,17 @@ int run_design(const DesignCommand& o) {
         rep << "Gains file not written: " << (r.finished ? "the design is not verified" : "the run did not finish")
             << " (" << o.output << " left untouched).\n";
       }
+    }
+  }
+  if (r.infeasibility) j["certificate"] = infeasibility_json(*r.infeasibility);
+  if (!o.certificate.empty()) {
+    if (r.dual_certificate) {
+      write_certificate_file_atomic(o.certificate, *r.dual_certificate);
+      rep << "Dual certificate written to " << o.certificate << " (re-check: tsobs verify " << o.d.model_path << " "
+          << o.certificate << ")\n";
+      j["certificate_file"] = o.certificate;
+    } else {
+      rep << "Dual certificate not written: the run has none (" << o.certificate << " left untouched).\n";
     }
   }
   j["verdict"] = verify::to_string(r.verdict);
@@ -307,6 +369,9 @@ Runner add_design(CLI::App& app) {
   app.add_option("--backend,-b", o->backend, "auto | ipopt | nlopt | barrier (auto: barrier, or ipopt for max-alpha)");
   app.add_option("--output", o->output, "Gains file to write (only when the design is verified)");
   app.add_option("--report", o->report_path, "Also write the text report to this file");
+  app.add_option("--certificate", o->certificate,
+                 "Write the run's dual certificate (the proof of an infeasible verdict, or the bound of the certified "
+                 "interval) to this file; `tsobs verify MODEL FILE` re-checks it");
   app.add_flag("--json", o->json, "Print one JSON object instead of the text report");
   app.add_flag("--verbose", o->verbose, "Let the backend print its iterations");
   app.add_option("--time-limit", o->time_limit,

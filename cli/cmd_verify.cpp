@@ -4,13 +4,17 @@
 #include "design_options.hpp"
 #include "print.hpp"
 
+#include "tsobs/model/certificate_file.hpp"
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/verify/certify.hpp"
+#include "tsobs/verify/lmi_certificate.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <iostream>
+#include <sstream>
 #include <memory>
 
 namespace tsobs::cli {
@@ -23,8 +27,48 @@ struct VerifyOptions {
   std::uint64_t seed = 1;
 };
 
+/// `tsobs verify MODEL CERTIFICATE`: the dual certificate re-checked from the model and the file.
+int run_verify_certificate(const VerifyOptions& o, const TSModel& model) {
+  const LmiCertificate cert = load_certificate_file(o.gains_path);
+  nlohmann::json j = {{"file", o.gains_path}, {"kind", "dual_certificate"}, {"purpose", cert.purpose},
+                      {"condition", cert.condition}};
+  std::ostringstream rep;
+  rep << "Verify the dual certificate " << o.gains_path << " against " << model.name << " (condition "
+      << cert.condition << ", " << cert.purpose << ", " << cert.Z.size() << " rule-block multipliers)\n";
+  bool ok = false;
+  if (cert.purpose == "infeasibility") {
+    const verify::InfeasibilityProof p = verify::prove_infeasible(model, cert);
+    ok = p.proved;
+    rep << (p.proved ? "Verdict: infeasible - " : "Verdict: inconclusive - ") << p.message << "\n";
+    j["verdict"] = p.proved ? "infeasible" : "inconclusive";
+    j["message"] = p.message;
+    j["covers"] = p.covers;
+    j["all_designs"] = p.all_designs;
+    j["margin_lower"] = json_number(p.margin_lower);
+    j["bound_k_max"] = json_number(p.bound_k_max);
+  } else {
+    const verify::ObjectiveBound b = verify::bound_objective(model, cert);
+    ok = b.valid;
+    rep << (b.valid ? "Bound: " : "No bound: ") << b.message << "\n";
+    if (b.valid) {
+      if (std::isfinite(b.beta_upper)) rep << "  beta* <= " << fmt(b.beta_upper, 10) << "\n";
+      if (std::isfinite(b.margin_lower)) rep << "  every design's max lambda_max >= " << fmt(b.margin_lower, 10) << "\n";
+      rep << "  on " << b.covers << "\n";
+    }
+    j["valid"] = b.valid;
+    j["message"] = b.message;
+    j["beta_upper"] = json_number(b.beta_upper);
+    j["gamma_lower"] = json_number(b.gamma_lower);
+    j["max_lambda_lower"] = json_number(b.margin_lower);
+    j["covers"] = b.covers;
+  }
+  if (o.json) std::cout << j.dump(2) << "\n"; else std::cout << rep.str();
+  return ok ? kExitOk : kExitNotVerified;
+}
+
 int run_verify(const VerifyOptions& o) {
   const TSModel model = load_model_file(o.model_path);
+  if (is_certificate_file(o.gains_path)) return run_verify_certificate(o, model);
   const GainsFile g = load_gains_file(o.gains_path);
   verify::CertifySettings cs;
   cs.random_combinations = o.combinations;

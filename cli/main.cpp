@@ -47,7 +47,8 @@ int main(int argc, char** argv) {
   };
   reg("analyze", "Print the T-S model, premise bounds and the detectability report", add_analyze);
   reg("design", "Solve a design condition and write a gains file", add_design);
-  reg("verify", "Certify a gains file against a model (exit code = verdict)", add_verify);
+  reg("verify", "Certify a gains file against a model (exit code = verdict), or re-check a dual certificate "
+                "written by design --certificate (exit 0 when its claim is proved)", add_verify);
   reg("simulate", "Simulate plant and observer: CSV, plots, Monte Carlo", add_simulate);
   reg("export-sdpa", "Write the LMI problem of a design in SDPA sparse format", add_export_sdpa);
   if (argc > 1 && argv[1][0] != '-') {

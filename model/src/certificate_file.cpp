@@ -173,6 +173,15 @@ LmiCertificate load_certificate_file(const std::string& path) {
   }
 }
 
+bool is_certificate_file(const std::string& path) {
+  try {
+    return is_certificate_json(detail::parse_file_json<CertificateFileError>(
+        detail::read_text_file<CertificateFileError>(path, "certificate file"), path));
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 void write_certificate_file_atomic(const std::string& path, const LmiCertificate& c) {
   write_text_file_atomic(path, certificate_to_json(c).dump(1) + "\n");
 }

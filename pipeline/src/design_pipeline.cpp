@@ -4,6 +4,7 @@
 
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/format.hpp"
+#include "tsobs/synth/certificates.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -93,6 +94,76 @@ void beta_required(const TSModel& model, const Settings& s, double time_left, Re
   }
 }
 
+/// The run's dual certificate candidate for `purpose`, made provable (provable_psd on each
+/// multiplier), or nullopt when the run has no dual point.
+std::optional<LmiCertificate> provable_certificate(const TSModel& model, const Settings& s, const synth::DesignRun& run,
+                                                   synth::CertificatePurpose purpose) {
+  std::optional<LmiCertificate> c = synth::dual_certificate(model, s.design, run, purpose);
+  if (!c) return c;
+  for (Mat& Z : c->Z) Z = verify::provable_psd(Z);
+  for (Mat* Y : {&c->Z_normalisation, &c->Z_bound_p})
+    if (Y->size() > 0) *Y = verify::provable_psd(*Y);
+  for (Mat& Y : c->Z_bound_w) Y = verify::provable_psd(Y);
+  return c;
+}
+
+/// An infeasible verdict from the run's dual point (phase 1's, or the margin objective's at t* >= 0),
+/// when verify proves it.
+void decide_infeasible(const TSModel& model, const Settings& s, Result& res) {
+  // A scaled run's dual is of the scaled problem, whose bounds are not the original's: no claim.
+  if (res.scaling) return;
+  std::optional<LmiCertificate> c = provable_certificate(model, s, res.run, synth::CertificatePurpose::Infeasibility);
+  if (!c) return;
+  const verify::InfeasibilityProof proof = verify::prove_infeasible(model, *c);
+  res.infeasibility = proof;
+  if (!proof.proved) return;
+  res.dual_certificate = std::move(c);
+  res.verdict = verify::Verdict::Infeasible;
+  res.outcome = Outcome::Decided;
+  res.observer_proved = false;
+  res.message = "infeasible: " + proof.message;
+}
+
+/// The certified interval of a verified design's objective from the run's dual point.
+void certify_interval(const TSModel& model, const Settings& s, const GainsFile& g, Result& res) {
+  const synth::Objective obj = s.design.objective;
+  if (obj == synth::Objective::MaxAlpha) return;  // its interval comes from the α search
+  if (res.scaling) return;  // the dual is of the scaled problem (see decide_infeasible)
+  std::optional<LmiCertificate> c = provable_certificate(model, s, res.run, synth::CertificatePurpose::ObjectiveBound);
+  if (!c) return;
+  const verify::ObjectiveBound b = verify::bound_objective(model, *c);
+  if (!b.valid) return;
+  ObjectiveInterval iv;
+  iv.covers = b.covers;
+  iv.upper_by = "the dual bound of the run's dual point, re-checked by verify";
+  if (obj == synth::Objective::MaxBeta) {
+    iv.units = "beta";
+    iv.lower = g.beta;
+    iv.upper = b.beta_upper;
+  } else {
+    // The margin m = −max λ_max of the rule blocks: the design's, less its rounding bound, is
+    // certified; the dual bounds every design's max λ_max from below.
+    iv.units = "margin";
+    iv.lower = res.certificate.margin - res.certificate.proof_bound;
+    iv.upper = -b.margin_lower;
+  }
+  if (!(iv.upper >= iv.lower)) return;  // a bound below a verified value would be wrong: say nothing
+  iv.relative_width = (iv.upper - iv.lower) / std::max(std::abs(iv.upper), std::numeric_limits<double>::min());
+  res.interval = iv;
+  res.dual_certificate = std::move(c);
+}
+
+/// The optimality word of a decided run (Result::optimality).
+std::string optimality(const Settings& s, const Result& res) {
+  if (!res.verified()) return "unknown";
+  if (s.design.objective != synth::Objective::Feasible && res.run.result.status != synth::SolveStatus::Optimal)
+    return "not optimal";
+  if (!res.interval) return "unknown";
+  if (res.interval->relative_width <= s.optimal_width) return "optimal";
+  if (res.run.result.status == synth::SolveStatus::Optimal && res.interval->relative_width > 1e-3) return "contradicted";
+  return "not optimal";
+}
+
 }  // namespace
 
 const char* to_string(Outcome o) {
@@ -172,12 +243,16 @@ Result run_design(const TSModel& model, const Settings& settings) {
     res.run.result.message = "the time limit was used up before the solve (by the beta search)";
     res.run.result.raw_status_name = "not run";
   }
-  res.finished = res.run.result.status == synth::SolveStatus::Optimal ||
-                 res.run.result.status == synth::SolveStatus::Feasible;
+  const synth::SolveStatus status = res.run.result.status;
+  // Finished: the backend decided (an optimum, a feasible point it could not improve, or
+  // infeasibility); anything else is a stopped run, never a design.
+  res.finished = status == synth::SolveStatus::Optimal || status == synth::SolveStatus::Feasible ||
+                 status == synth::SolveStatus::Infeasible;
   if (!res.run.has_design) {
     res.outcome = Outcome::NoDesign;
     res.verdict = verify::Verdict::Inconclusive;
     res.message = "the backend returned no usable point";
+    decide_infeasible(model, settings, res);
     res.timings.total_s = since(t0);
     return res;
   }
@@ -197,12 +272,26 @@ Result run_design(const TSModel& model, const Settings& settings) {
   }
   res.certificate = certify_or_inconclusive(model, g, settings.certify);
   res.point_verified = res.certificate.verdict == verify::Verdict::Verified;
+  // The margin objective of a homogeneous problem without bounds (nominal, dmvt) is unbounded:
+  // every margin is reached by scaling P and W, so the first point that verifies is the answer.
+  const bool homogeneous_unbounded = settings.design.objective == synth::Objective::Feasible &&
+                                     status == synth::SolveStatus::Unbounded && res.point_verified &&
+                                     !condition_info(settings.design.condition).has_beta;
+  if (homogeneous_unbounded) res.finished = true;
   res.verdict = res.finished ? res.certificate.verdict : verify::Verdict::Inconclusive;
   res.outcome = res.finished ? Outcome::Decided : Outcome::Stopped;
   res.message = res.finished ? res.certificate.message
-                             : std::string("the run was stopped (") + synth::to_string(res.run.result.status) +
+                             : std::string("the run was stopped (") + synth::to_string(status) +
                                    ") before the backend finished; not a design";
   res.observer_proved = res.verified() && res.certificate.covers_observer;
+  if (res.verified() && homogeneous_unbounded) {
+    res.optimality = "unbounded";
+  } else if (res.verified()) {
+    certify_interval(model, settings, g, res);
+    res.optimality = optimality(settings, res);
+  } else if (res.finished) {
+    decide_infeasible(model, settings, res);
+  }
   g.verdict = verify::to_string(res.verdict);
   g.margin = res.certificate.margin;
   res.limits = g.active_bounds;

@@ -40,19 +40,6 @@ Scalar trace_of(const Tracked& t) {
 /// An upper bound of ‖exact‖_F.
 double frobenius_upper(const Tracked& t) { return (t.v.norm() + t.r.norm()) * kBoundSafety; }
 
-/// Z ⪰ 0 proved: exactly-zero rows (and, by exact symmetry, columns) dropped, the rest proved
-/// positive definite by Rump's test. An all-zero Z is positive semidefinite.
-bool proved_psd(const Mat& Z) {
-  std::vector<Eigen::Index> keep;
-  for (Eigen::Index k = 0; k < Z.rows(); ++k)
-    if (!Z.row(k).isZero(0.0)) keep.push_back(k);
-  if (keep.empty()) return true;
-  Mat sub(keep.size(), keep.size());
-  for (std::size_t a = 0; a < keep.size(); ++a)
-    for (std::size_t b = 0; b < keep.size(); ++b) sub(a, b) = Z(keep[a], keep[b]);
-  return prove_positive_definite(sub) >= 0.0;
-}
-
 /// The smallest σ >= 0 (tried on a short ladder) with S_exact + σI ⪰ 0 proved, where S is known
 /// as S.v with entrywise error S.r; +inf when none is found. σ = 0 only for S proved ≻ 0 or
 /// S exactly zero.
@@ -270,6 +257,44 @@ std::string set_words(const ConditionInfo& info, bool trace, double kp, double k
 }
 
 }  // namespace
+
+namespace {
+/// The indices of Z's rows that are not exactly zero.
+std::vector<Eigen::Index> nonzero_rows(const Mat& Z) {
+  std::vector<Eigen::Index> keep;
+  for (Eigen::Index k = 0; k < Z.rows(); ++k)
+    if (!Z.row(k).isZero(0.0)) keep.push_back(k);
+  return keep;
+}
+Mat principal(const Mat& Z, const std::vector<Eigen::Index>& keep) {
+  Mat sub(keep.size(), keep.size());
+  for (std::size_t a = 0; a < keep.size(); ++a)
+    for (std::size_t b = 0; b < keep.size(); ++b) sub(a, b) = Z(keep[a], keep[b]);
+  return sub;
+}
+}  // namespace
+
+bool proved_psd(const Mat& Z) {
+  const std::vector<Eigen::Index> keep = nonzero_rows(Z);
+  return keep.empty() || prove_positive_definite(principal(Z, keep)) >= 0.0;
+}
+
+Mat provable_psd(const Mat& Z) {
+  if (proved_psd(Z)) return Z;
+  const std::vector<Eigen::Index> keep = nonzero_rows(Z);
+  const Mat sub = principal(Z, keep);
+  const double lmin = Eigen::SelfAdjointEigenSolver<Mat>(sub, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+  // Rump's shift is about (size + 2)·u·tr|Z|: start a little above what is missing.
+  const double scale = (static_cast<double>(sub.rows()) + 2.0) * kU * sub.diagonal().cwiseAbs().sum() + kEta;
+  double delta = std::max(0.0, -lmin) + 2.0 * scale;
+  Mat out = Z;
+  for (int attempt = 0; attempt < 60; ++attempt, delta *= 2.0) {
+    out = Z;
+    for (Eigen::Index k : keep) out(k, k) += delta;
+    if (proved_psd(out)) return out;
+  }
+  return out;
+}
 
 LagrangianBound lagrangian_bound(const TSModel& model, const LmiCertificate& c) {
   const ConditionInfo& info = checked_info(model, c);

@@ -290,6 +290,10 @@ class Solve {
     res_.phase1_iterations = run_.iterations;
     res_.phase1_s = s;
     if (s_lower > -kInf) res_.phase1_s_lower = s_lower;
+    if (rep.outcome == PathOutcome::Infeasible && primal_dual_ && !fell_back_) {
+      export_dual(bar1, ip1);
+      res_.dual_phase1 = true;
+    }
     return phase1_outcome(rep, s, s_lower);
   }
 
@@ -365,6 +369,19 @@ class Solve {
     res_.iterations = run_.iterations;
     record_phase2(res_, rep, bar2, primal_dual_ && !fell_back_);
     phase2_outcome(rep);
+    if ((res_.status == SolveStatus::Optimal || res_.status == SolveStatus::Feasible) && primal_dual_ && !fell_back_)
+      export_dual(bar2, ip2);
+  }
+
+  /// res_.dual from the barrier's dual iterate: corrected to dual feasibility where the
+  /// correction stays in the cone (certified_gap), as it is otherwise; per problem block.
+  void export_dual(Barrier& bar, const IProblem& ip) {
+    DualIterate d;
+    if (!bar.corrected_dual(d)) d = bar.dual();
+    res_.dual.assign(problem_.blocks.size(), Mat());
+    for (std::size_t k = 0; k < problem_.blocks.size(); ++k)
+      res_.dual[k] = Mat::Zero(problem_.blocks[k].size, problem_.blocks[k].size);
+    for (std::size_t k = 0; k < ip.blocks.size(); ++k) res_.dual[ip.blocks[k].original] = d.X[k];
   }
 
   /// Phase 2's path outcome as the result's status and message.

@@ -421,15 +421,14 @@ PdMeasures Barrier::pd_measures() const {
   return m;
 }
 
-double Barrier::certified_gap() {
+bool Barrier::correct_dual() {
   const Vec r = dual_residual();
   newton_.assemble_dual_metric(dual_);
-  if (!factorize()) return kInf;
+  if (!factorize()) return false;
   const Vec y = solve(-r);
-  if (!y.allFinite()) return kInf;
-  const DualIterate start = dual_;
-  const Vec& wl0 = start.wl;
-  const Vec& wu0 = start.wu;
+  if (!y.allFinite()) return false;
+  const Vec wl0 = dual_.wl;
+  const Vec wu0 = dual_.wu;
   bool inside = true;
   for (std::size_t k = 0; k < ip_.blocks.size() && inside; ++k) {
     const IBlock& b = ip_.blocks[k];
@@ -455,13 +454,23 @@ double Barrier::certified_gap() {
     inside = !(wl0(j) > 0.0) || dual_.wl(j) > 0.0;
     inside = inside && (!(wu0(j) > 0.0) || dual_.wu(j) > 0.0);
   }
+  return inside;
+}
+
+double Barrier::certified_gap() {
+  const DualIterate start = dual_;
   double cert = kInf;
-  if (inside) {
-    const Vec r2 = dual_residual();
-    cert = complementarity() + residual_term(r2, pt_.x());
-  }
+  if (correct_dual()) cert = complementarity() + residual_term(dual_residual(), pt_.x());
   dual_ = start;
   return cert;
+}
+
+bool Barrier::corrected_dual(DualIterate& out) {
+  const DualIterate start = dual_;
+  const bool inside = correct_dual();
+  out = dual_;
+  dual_ = start;
+  return inside;
 }
 
 void Barrier::centrality(double mu, double& lo, double& hi, int& worst) const {

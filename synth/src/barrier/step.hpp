@@ -142,6 +142,12 @@ class Barrier {
   /// residual of X' times ‖x‖∞). +inf when the correction leaves the cone. Leaves the Newton
   /// matrix overwritten (pd_matrix reassembles it).
   double certified_gap();
+  /// The dual iterate with its residual removed as certified_gap does (the iterate itself is
+  /// unchanged); false when the correction leaves the cone (then `out` is not a dual point).
+  /// Leaves the Newton matrix overwritten.
+  bool corrected_dual(DualIterate& out);
+  /// The dual iterate (internal block order).
+  const DualIterate& dual() const { return dual_; }
   /// Centrality (diagnostics): the extreme eigenvalues of L_kᵀ X_k L_k (Z_k = L_k L_kᵀ, the
   /// eigenvalues of X_k Z_k) over all blocks, divided by μ; also the worst block.
   void centrality(double mu, double& lo, double& hi, int& worst) const;
@@ -156,6 +162,9 @@ class Barrier {
   /// is not finite (each block's dX is tested while it is still in cache, not in a pass of its
   /// own).
   bool direction_from_dx(double sigma_mu, const Direction* affine);
+  /// Replaces the dual iterate by its correction X' = X + X D X (see certified_gap); false when
+  /// a matrix or factorisation fails or the correction leaves the cone.
+  bool correct_dual();
   /// Largest α with A + αD ≻ 0 given A = LLᵀ: 1/max(0, −λ_min(L⁻¹ D L⁻ᵀ)).
   static double max_step(const Eigen::LLT<Mat>& llt, const Mat& D);
   /// f(x + s·dx) − f(x), computed from differences (log det per block, log1p for bounds) so that

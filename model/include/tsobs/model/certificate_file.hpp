@@ -65,6 +65,10 @@ LmiCertificate certificate_from_json(const nlohmann::json& j);
 /// True when the JSON text of a file is a dual certificate (its "kind"), not a gains file.
 bool is_certificate_json(const nlohmann::json& j);
 LmiCertificate load_certificate_file(const std::string& path);
+/// True when the file parses as JSON and its "kind" is a dual certificate's (so that `tsobs
+/// verify` can take either a gains file or a certificate); false on any read or parse error,
+/// which the gains-file reader then reports.
+bool is_certificate_file(const std::string& path);
 /// Atomic write (temp file + rename), as for gains files.
 void write_certificate_file_atomic(const std::string& path, const LmiCertificate& c);
 

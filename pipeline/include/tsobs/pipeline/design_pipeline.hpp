@@ -13,6 +13,7 @@
 //      divergence, numerical trouble) is never a design, even when its point would verify.
 // The pipeline writes nothing: the verified gains file is in the Result for the caller to write.
 
+#include "tsobs/model/certificate_file.hpp"
 #include "tsobs/model/detectability.hpp"
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/scaling.hpp"
@@ -20,6 +21,7 @@
 #include "tsobs/synth/beta_bound.hpp"
 #include "tsobs/synth/design.hpp"
 #include "tsobs/verify/certify.hpp"
+#include "tsobs/verify/lmi_certificate.hpp"
 
 #include <limits>
 #include <optional>
@@ -48,6 +50,10 @@ struct Settings {
   synth::BetaBoundSettings beta;
   /// verify's settings (random convex combinations, margin factor).
   verify::CertifySettings certify;
+  /// A design is called optimal when its certified interval (Result::interval) is at most this
+  /// wide, relative to the objective: 1e-5, the agreement the benchmark asks of a row to count
+  /// (docs/design.md §8); the barrier's own tolerance (1e-8) leaves room below it.
+  double optimal_width = 1e-5;
   /// Throws std::invalid_argument naming the field (the nested settings' validate() included).
   void validate() const;
 };
@@ -61,6 +67,16 @@ enum class Outcome {
   Decided,        ///< the backend finished and verify decided the verdict
 };
 const char* to_string(Outcome o);
+
+/// The certified interval of the optimum of the run's objective, in its own units.
+struct ObjectiveInterval {
+  std::string units;  ///< "beta" (max-beta), "alpha" (max-alpha), "margin" (feasible: −max λ_max)
+  double lower = std::numeric_limits<double>::quiet_NaN();  ///< certified: the verified design's value
+  double upper = std::numeric_limits<double>::quiet_NaN();  ///< certified: the dual bound (+inf: unbounded)
+  double relative_width = std::numeric_limits<double>::quiet_NaN();  ///< (upper − lower)/|upper|
+  std::string upper_by;  ///< what proves the upper bound
+  std::string covers;    ///< the design set the bound holds on
+};
 
 struct Timings {
   double detectability_s = 0.0;
@@ -112,6 +128,19 @@ struct Result {
   /// Bounds at their limit and caps of the formulation itself (α ≤ α_max, β* ≤ 1/√ε): an
   /// optimum at one of them is the formulation's limit, not the plant's supremum.
   std::vector<std::string> limits;
+
+  /// The dual certificate the run gave, as verify re-checked it (the proof of an infeasible
+  /// verdict, or the upper bound of the interval); `tsobs design --certificate FILE` writes it.
+  std::optional<LmiCertificate> dual_certificate;
+  /// What an infeasibility certificate proves; verdict Infeasible when it is proved.
+  std::optional<verify::InfeasibilityProof> infeasibility;
+  /// The certified interval of the optimum (verified designs whose run has a dual point).
+  std::optional<ObjectiveInterval> interval;
+  /// "optimal" (interval width <= Settings::optimal_width), "not optimal" (the backend stopped
+  /// short, or the interval is wider), "contradicted" (the backend reported optimal and the
+  /// interval is wider than 1e-3: far beyond any backend's tolerance), "unknown" (no interval),
+  /// "unbounded" (a homogeneous problem: every margin is reached by scaling).
+  std::string optimality = "unknown";
 
   Timings timings;
 

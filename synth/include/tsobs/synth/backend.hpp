@@ -206,6 +206,15 @@ struct SolveResult {
   /// A proved lower bound on phase 1's optimum s* (> 0: no point satisfies every block with
   /// margin ε); set when phase 1 ended with an infeasibility claim.
   std::optional<double> phase1_s_lower;
+  /// The dual point behind the result, one symmetric matrix per block of the problem
+  /// (Problem::blocks order; a zero matrix for a block without variables): the barrier's
+  /// primal–dual X_k, with its dual residual removed (the correction of the certified gap) where
+  /// that stays in the cone. Phase 1's (Σ_k tr X_k = 1, its s-coefficient) when the run ended
+  /// Infeasible in phase 1 (dual_phase1), phase 2's at the returned x when it ended Optimal or
+  /// Feasible. Empty when there is none: ipopt, nlopt, the primal method, a stopped run. A
+  /// certificate built from it is only a candidate: verify re-checks it.
+  std::vector<Mat> dual;
+  bool dual_phase1 = false;
 };
 
 class Backend {

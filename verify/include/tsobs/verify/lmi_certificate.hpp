@@ -76,4 +76,13 @@ struct ObjectiveBound {
 };
 ObjectiveBound bound_objective(const TSModel& model, const LmiCertificate& cert);
 
+/// Z ⪰ 0 proved: its exactly-zero rows (and, by exact symmetry, columns) dropped, the rest
+/// proved positive definite by Rump's test (an all-zero Z is positive semidefinite).
+bool proved_psd(const Mat& Z);
+/// Z, or Z + δI on its nonzero rows and columns with the smallest δ of a ladder that makes
+/// proved_psd succeed: what a producer does to an interior-point dual whose smallest
+/// eigenvalues are below the rounding of Rump's test (a valid multiplier stays valid when it
+/// grows, the bound it gives changes by δ·tr M). Exactly-zero rows stay zero.
+Mat provable_psd(const Mat& Z);
+
 }  // namespace tsobs::verify

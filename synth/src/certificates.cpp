@@ -1,0 +1,53 @@
+// A run's dual point as a certificate candidate (certificates.hpp).
+
+#include "tsobs/synth/certificates.hpp"
+
+#include "tsobs/model/model_file.hpp"  // model_fingerprint
+
+#include <algorithm>
+
+namespace tsobs::synth {
+
+std::optional<LmiCertificate> dual_certificate(const TSModel& model, const DesignSettings& settings,
+                                               const DesignRun& run, CertificatePurpose purpose) {
+  const Formulation& f = run.formulation;
+  const std::vector<Mat>& dual = run.result.dual;
+  if (run.reduced || dual.empty() || dual.size() != f.problem.blocks.size() || f.alpha_var >= 0) return std::nullopt;
+  LmiCertificate c;
+#ifdef TSOBS_VERSION
+  c.tool_version = TSOBS_VERSION;
+#endif
+  c.model_name = model.name;
+  c.model_fingerprint = model_fingerprint(model);
+  c.condition = to_string(settings.condition);
+  c.purpose = purpose == CertificatePurpose::Infeasibility ? "infeasibility" : "objective_bound";
+  c.objective = to_string(settings.objective);
+  c.alpha = f.alpha_fixed;
+  if (settings.objective != Objective::MaxBeta) c.beta = settings.beta;
+  c.epsilon = settings.epsilon;
+  c.trace_normalisation = settings.normalisation == Normalisation::TraceEqualsN;
+  c.bound_p = settings.bound_p;
+  c.bound_w = settings.bound_w;
+  const int n = f.n;
+  for (int k = 0; k < static_cast<int>(f.problem.blocks.size()); ++k) {
+    const Mat& X = dual[k];
+    if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) == f.bound_blocks.end()) {
+      Mat Z = 0.5 * (X + X.transpose());  // exactly symmetric
+      if (purpose == CertificatePurpose::Infeasibility && f.gamma_var >= 0 && Z.rows() > n) {
+        Z.topRightCorner(n, Z.cols() - n).setZero();
+        Z.bottomLeftCorner(Z.rows() - n, n).setZero();
+        Z.bottomRightCorner(Z.rows() - n, Z.cols() - n).setZero();
+      }
+      c.Z.push_back(std::move(Z));
+      continue;
+    }
+    const std::string& name = f.problem.blocks[k].name;
+    const Mat Y = 0.5 * (X + X.transpose());
+    if (name == "P >= I" || name == "P > 0") c.Z_normalisation = Y;
+    else if (name == "P <= kP I") c.Z_bound_p = Y;
+    else c.Z_bound_w.push_back(Y);  // "||W_i|| <= kW", in gain order
+  }
+  return c;
+}
+
+}  // namespace tsobs::synth
