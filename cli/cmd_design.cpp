@@ -325,6 +325,18 @@ int run_design(const DesignCommand& o) {
     }
   }
   if (r.infeasibility) j["certificate"] = infeasibility_json(*r.infeasibility);
+  if (r.alpha_search) {
+    nlohmann::json probes = nlohmann::json::array();
+    for (const synth::AlphaProbe& p : r.alpha_search->probes)
+      probes.push_back({{"alpha", p.alpha}, {"value", json_number(p.value)}, {"slope", json_number(p.slope)},
+                        {"feasible", p.feasible}, {"refuted", p.refuted}, {"status", synth::to_string(p.status)},
+                        {"iterations", p.iterations}});
+    j["alpha_search"] = {{"alpha_lo", json_number(r.alpha_search->alpha_lo)},
+                         {"alpha_hi", json_number(r.alpha_search->alpha_hi)},
+                         {"solves", r.alpha_search->probes.size()},
+                         {"message", r.alpha_search->message},
+                         {"probes", probes}};
+  }
   if (!o.certificate.empty()) {
     if (r.dual_certificate) {
       write_certificate_file_atomic(o.certificate, *r.dual_certificate);

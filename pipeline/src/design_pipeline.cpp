@@ -14,6 +14,7 @@ namespace tsobs::pipeline {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 /// Caps of the formulation itself (not the user's bounds, which recover_design reports).
@@ -107,6 +108,62 @@ std::optional<LmiCertificate> provable_certificate(const TSModel& model, const S
   return c;
 }
 
+/// max-alpha by the α search (max_alpha.hpp) on the barrier, whose dual points give the slopes
+/// and the refutation; the other backends solve the bilinear problem directly.
+bool uses_alpha_search(const Settings& s, const std::string& backend) {
+  return s.design.objective == synth::Objective::MaxAlpha && backend == "barrier";
+}
+
+/// The α search; `run` becomes its design run (the margin problem at α_lo), or the run that
+/// refuted α = 0 when there is no design. Its status: Optimal when the bracket closed or the
+/// cap was reached, the stopping status otherwise (a stopped search is not a design).
+void run_alpha_search(const TSModel& model, const Settings& s, const synth::SolverSettings& solver, Result& res) {
+  synth::AlphaSearch as = synth::search_max_alpha(model, s.design, res.backend, solver);
+  const bool decided = !as.stopped && (as.design.has_design || std::isfinite(as.alpha_hi));
+  res.run = as.design.has_design ? as.design : as.refuted;
+  res.run.backend = res.backend;
+  res.run.result.iterations = as.iterations;
+  res.run.solve_time_s = as.time_s;
+  if (as.design.has_design) {
+    res.run.result.status = decided ? synth::SolveStatus::Optimal
+                                    : (as.stopped && !as.probes.empty() && as.probes.back().status == synth::SolveStatus::TimeLimit
+                                           ? synth::SolveStatus::TimeLimit
+                                           : synth::SolveStatus::IterationLimit);
+    res.run.result.message = "alpha search: " + as.message;
+  }
+  res.alpha_search = std::move(as);
+}
+
+/// The interval [α_lo, α_hi] of an α search, α_hi proved by the refuted run's certificate.
+void certify_alpha_interval(const TSModel& model, const Settings& s, const GainsFile& g, Result& res) {
+  const synth::AlphaSearch& as = *res.alpha_search;
+  ObjectiveInterval iv;
+  iv.units = "alpha";
+  iv.lower = g.alpha;
+  if (as.at_cap) {
+    iv.upper = kInf;
+    iv.upper_by = "nothing: alpha_max was reached";
+  } else if (std::isfinite(as.alpha_hi)) {
+    synth::DesignSettings at_hi = s.design;
+    at_hi.objective = synth::Objective::Feasible;
+    at_hi.alpha = as.alpha_hi;
+    Settings sh = s;
+    sh.design = at_hi;
+    std::optional<LmiCertificate> c = provable_certificate(model, sh, as.refuted, synth::CertificatePurpose::Infeasibility);
+    if (!c) return;
+    const verify::InfeasibilityProof proof = verify::prove_infeasible(model, *c);
+    if (!proof.proved) return;
+    iv.upper = as.alpha_hi;
+    iv.upper_by = "a dual certificate that no design exists at alpha = " + fmt(as.alpha_hi, 10) + ", re-checked by verify";
+    iv.covers = proof.covers;
+    res.dual_certificate = std::move(c);
+  } else {
+    return;
+  }
+  iv.relative_width = (iv.upper - iv.lower) / std::max(std::abs(iv.upper), std::numeric_limits<double>::min());
+  res.interval = iv;
+}
+
 /// An infeasible verdict from the run's dual point (phase 1's, or the margin objective's at t* >= 0),
 /// when verify proves it.
 void decide_infeasible(const TSModel& model, const Settings& s, Result& res) {
@@ -127,7 +184,10 @@ void decide_infeasible(const TSModel& model, const Settings& s, Result& res) {
 /// The certified interval of a verified design's objective from the run's dual point.
 void certify_interval(const TSModel& model, const Settings& s, const GainsFile& g, Result& res) {
   const synth::Objective obj = s.design.objective;
-  if (obj == synth::Objective::MaxAlpha) return;  // its interval comes from the α search
+  if (obj == synth::Objective::MaxAlpha) {
+    if (res.alpha_search) certify_alpha_interval(model, s, g, res);
+    return;
+  }
   if (res.scaling) return;  // the dual is of the scaled problem (see decide_infeasible)
   std::optional<LmiCertificate> c = provable_certificate(model, s, res.run, synth::CertificatePurpose::ObjectiveBound);
   if (!c) return;
@@ -187,7 +247,8 @@ void Settings::validate() const {
 
 std::string resolve_backend(const std::string& backend, const synth::DesignSettings& design) {
   if (backend != "auto") return backend;
-  return design.objective == synth::Objective::MaxAlpha ? "ipopt" : "barrier";
+  (void)design;  // every condition and objective runs on the barrier (max-alpha by the α search)
+  return "barrier";
 }
 
 Certified certify_run(const TSModel& model, const synth::DesignSettings& design, const synth::DesignRun& run,
@@ -236,7 +297,10 @@ Result run_design(const TSModel& model, const Settings& settings) {
   if (remaining > 0.0) {
     synth::SolverSettings solver = settings.solver;
     solver.time_limit_s = remaining;
-    res.run = synth::solve_design(solve_model, settings.design, res.backend, solver);
+    if (uses_alpha_search(settings, res.backend))
+      run_alpha_search(solve_model, settings, solver, res);
+    else
+      res.run = synth::solve_design(solve_model, settings.design, res.backend, solver);
   } else {
     res.run.backend = res.backend;
     res.run.result.status = synth::SolveStatus::TimeLimit;

@@ -5,6 +5,7 @@
 
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/pipeline/design_pipeline.hpp"
+#include "tsobs/verify/lmi_certificate.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -49,12 +50,73 @@ TEST_CASE("pipeline: default settings are valid, bad ones are refused before any
   CHECK_THROWS_AS(pipeline::run_design(example("two-rule"), s), std::invalid_argument);
 }
 
-TEST_CASE("pipeline: auto is the barrier for affine problems and ipopt for max-alpha", "[unit][pipeline]") {
+TEST_CASE("pipeline: auto is the barrier for every objective", "[unit][pipeline]") {
   synth::DesignSettings d;
   CHECK(pipeline::resolve_backend("auto", d) == "barrier");
   d.objective = synth::Objective::MaxAlpha;
-  CHECK(pipeline::resolve_backend("auto", d) == "ipopt");
+  CHECK(pipeline::resolve_backend("auto", d) == "barrier");
   CHECK(pipeline::resolve_backend("nlopt", d) == "nlopt");
+}
+
+TEST_CASE("pipeline: max-alpha brackets the exact supremum with a certified interval", "[unit][pipeline]") {
+  // tests/hard/edge-alpha.json: x1 is unobservable with eigenvalue −0.7, so α* = 0.7 exactly
+  // (with or without bounds: P = diag(1, p2) with p2 large reaches any α < 0.7).
+  const TSModel model = load_model_file(std::string(TSOBS_SOURCE_DIR) + "/tests/hard/edge-alpha.json");
+  for (const bool lifted : {false, true}) {
+    pipeline::Settings s;
+    s.design.condition = Condition::Nominal;
+    s.design.objective = synth::Objective::MaxAlpha;
+    if (lifted) s.design.bound_p = s.design.bound_w = std::nullopt;
+    const pipeline::Result r = pipeline::run_design(model, s);
+    INFO("bounds lifted: " << lifted << "; " << r.message);
+    REQUIRE(r.verified());
+    REQUIRE(r.interval);
+    CHECK(r.interval->units == "alpha");
+    CHECK(r.interval->lower == r.gains->alpha);
+    // Certified on both sides: the verified design below, a re-checked refutation above.
+    CHECK(r.interval->lower < 0.7);
+    CHECK(r.interval->upper >= 0.7);
+    CHECK(r.interval->relative_width <= s.optimal_width);
+    CHECK(r.optimality == "optimal");
+    REQUIRE(r.alpha_search);
+    CHECK(r.alpha_search->probes.size() >= 2);
+  }
+}
+
+TEST_CASE("pipeline: an infeasible condition is decided by a re-checked dual certificate", "[unit][pipeline]") {
+  // The FJRM's structured condition needs ‖P H‖ small while P >= I and H carries 1/Jm: phase 1
+  // ends with s* > 0; its dual, re-checked by verify, refutes every design within the bounds.
+  pipeline::Settings s = lipschitz_max_beta();
+  s.design.condition = Condition::Structured;
+  s.compute_beta_required = false;
+  const pipeline::Result r = pipeline::run_design(example("fjrm-encoder"), s);
+  INFO(r.message);
+  CHECK(r.verdict == verify::Verdict::Infeasible);
+  REQUIRE(r.infeasibility);
+  CHECK(r.infeasibility->proved);
+  CHECK(r.infeasibility->margin_lower > 0.0);
+  REQUIRE(r.dual_certificate);
+  CHECK(r.dual_certificate->purpose == "infeasibility");
+  // The certificate alone, re-checked again, says the same.
+  CHECK(verify::prove_infeasible(example("fjrm-encoder"), *r.dual_certificate).proved);
+  CHECK_FALSE(r.observer_proved);
+}
+
+TEST_CASE("pipeline: a verified max-beta optimum comes with its certified interval", "[unit][pipeline]") {
+  pipeline::Settings s = lipschitz_max_beta();
+  s.compute_beta_required = false;
+  const pipeline::Result r = pipeline::run_design(example("fjrm-encoder"), s);
+  REQUIRE(r.verified());
+  REQUIRE(r.interval);
+  CHECK(r.interval->units == "beta");
+  CHECK(r.interval->lower == r.gains->beta);
+  CHECK(r.interval->upper >= r.interval->lower);
+  CHECK(r.interval->relative_width <= s.optimal_width);
+  CHECK(r.optimality == "optimal");
+  // A run stopped short by its iteration limit is never called optimal.
+  s.solver.max_iterations = 12;
+  const pipeline::Result stopped = pipeline::run_design(example("fjrm-encoder"), s);
+  CHECK(stopped.optimality != "optimal");
 }
 
 TEST_CASE("pipeline: the paper's sensor is decided by the detectability certificate, without a solve",

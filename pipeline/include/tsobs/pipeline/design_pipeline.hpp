@@ -20,6 +20,7 @@
 #include "tsobs/model/ts_model.hpp"
 #include "tsobs/synth/beta_bound.hpp"
 #include "tsobs/synth/design.hpp"
+#include "tsobs/synth/max_alpha.hpp"
 #include "tsobs/verify/certify.hpp"
 #include "tsobs/verify/lmi_certificate.hpp"
 
@@ -107,6 +108,9 @@ struct Result {
   double beta_required_lower = std::numeric_limits<double>::quiet_NaN();
 
   synth::DesignRun run;  ///< the solve (status "not run" when the run ended before it)
+  /// max-alpha on a backend that solves affine problems (the barrier): the α search, whose
+  /// design run is `run` (the margin problem at α_lo) and whose refuted run bounds α from above.
+  std::optional<synth::AlphaSearch> alpha_search;
   /// The backend finished (Optimal or Feasible): only then is a verified point a design.
   bool finished = false;
 

@@ -1,0 +1,201 @@
+// The largest decay rate by safeguarded Newton steps on the margin v(α) (max_alpha.hpp).
+
+#include "tsobs/synth/max_alpha.hpp"
+
+#include "tsobs/model/format.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+namespace tsobs::synth {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// v'(α) = 2 Σ_i tr(Z11_i P) over the rule blocks (the dual point normalised by t's coefficient,
+/// Σ_i tr Z_i = 1); NaN without a dual point.
+double slope_of(const DesignRun& run) {
+  const Formulation& f = run.formulation;
+  const std::vector<Mat>& dual = run.result.dual;
+  if (dual.size() != f.problem.blocks.size() || !run.has_design) return std::nan("");
+  double s = 0.0;
+  for (int k = 0; k < static_cast<int>(dual.size()); ++k) {
+    if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) != f.bound_blocks.end()) continue;
+    s += 2.0 * (dual[k].topLeftCorner(f.n, f.n).cwiseProduct(run.design.P)).sum();
+  }
+  return s;
+}
+
+/// What a margin solve at α says. Feasible: a point whose rule blocks hold with margin ε (as the
+/// max-alpha problem poses them). Refuted: the margin optimum t* exceeds ε, so the dual point
+/// bounds every design's λ_max above zero (or phase 1 found no point at all).
+AlphaProbe classify(const DesignRun& run, double alpha, double epsilon) {
+  AlphaProbe p;
+  p.alpha = alpha;
+  p.status = run.result.status;
+  p.iterations = run.result.iterations;
+  const bool finished = p.status == SolveStatus::Optimal || p.status == SolveStatus::Feasible ||
+                        p.status == SolveStatus::Unbounded;
+  p.feasible = finished && run.has_design && run.design.margin >= epsilon;
+  // A run that stalled near its optimum (Feasible) still has a dual point and a gap bound:
+  // v(α) >= t − gap, and the slope of its dual is that of a nearby optimum.
+  const bool has_dual = !run.result.dual.empty();
+  if ((p.status == SolveStatus::Optimal || p.status == SolveStatus::Feasible) && run.has_design && has_dual) {
+    p.value = run.objective;
+    p.slope = slope_of(run);
+  }
+  const double gap = std::isfinite(run.result.gap_bound) ? run.result.gap_bound : 0.0;
+  p.refuted = has_dual && ((p.status == SolveStatus::Infeasible && run.result.dual_phase1) ||
+                           (std::isfinite(p.value) && p.value - gap > epsilon));
+  return p;
+}
+
+}  // namespace
+
+void AlphaSearchSettings::validate() const {
+  if (!(rel_tol > 0.0) || !std::isfinite(rel_tol) || rel_tol >= 1.0)
+    throw std::invalid_argument("alpha search rel_tol must be in (0, 1), got " + fmt(rel_tol));
+  if (max_solves < 2) throw std::invalid_argument("alpha search max_solves must be >= 2, got " + std::to_string(max_solves));
+}
+
+AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& settings, const std::string& backend,
+                             const SolverSettings& solver, const AlphaSearchSettings& search) {
+  settings.validate();
+  solver.validate();
+  search.validate();
+  if (settings.objective != Objective::MaxAlpha)
+    throw std::invalid_argument("search_max_alpha: the objective must be max-alpha, got " +
+                                std::string(to_string(settings.objective)));
+  const auto t0 = Clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  DesignSettings fs = settings;
+  fs.objective = Objective::Feasible;
+  const double eps = settings.epsilon;
+  AlphaSearch out;
+
+  double lo = -1.0;   // the largest feasible α (< 0: none yet)
+  double hi = kInf;   // the smallest refuted α
+  double top = kInf;  // the smallest α not shown feasible (refuted or neither): the search stays below
+  // Value v and slope v' at α_lo and at top (NaN where the solve gave none).
+  double v_lo = std::nan(""), s_lo = std::nan(""), v_top = std::nan(""), s_top = std::nan("");
+  double root = std::nan("");  // the latest Newton prediction of α* from the feasible side
+  double creep = 0.0;          // the step above α_lo once that prediction is used up
+  std::vector<double> widths;  // top − α_lo after each probe
+  // A probe only has to classify α and give a slope: its solve may stop once its gap is a tenth
+  // of the margin the linear models of the ends predict there (at most 1e-3 relative, at least
+  // the solver's own tolerance).
+  auto tolerance_at = [&](double alpha) {
+    double v = kInf;
+    if (std::isfinite(v_lo) && std::isfinite(s_lo)) v = std::min(v, std::abs(v_lo + s_lo * (alpha - lo)));
+    if (std::isfinite(v_top) && std::isfinite(s_top)) v = std::min(v, std::abs(v_top + s_top * (alpha - top)));
+    if (!std::isfinite(v)) return std::max(solver.tolerance, 1e-3);
+    return std::clamp(0.1 * v / std::max(1.0, v), solver.tolerance, std::max(solver.tolerance, 1e-3));
+  };
+  auto probe = [&](double alpha) {
+    fs.alpha = alpha;
+    SolverSettings s = solver;
+    s.tolerance = tolerance_at(alpha);
+    s.time_limit_s = std::max(1e-3, solver.time_limit_s - elapsed());
+    DesignRun run = solve_design(model, fs, backend, s);
+    const AlphaProbe p = classify(run, alpha, eps);
+    out.probes.push_back(p);
+    out.iterations += p.iterations;
+    if (p.feasible && alpha > lo) {
+      lo = alpha;
+      v_lo = p.value;
+      s_lo = p.slope;
+      out.design = std::move(run);
+    } else if (!p.feasible) {
+      if (alpha < top) {
+        top = alpha;
+        v_top = p.value;
+        s_top = p.slope;
+      }
+      if (p.refuted && alpha < hi) {
+        hi = alpha;
+        out.refuted = std::move(run);
+      }
+    }
+    if (top < kInf) widths.push_back(top - std::max(lo, 0.0));
+  };
+  // v is nondecreasing with a kink at α*: steep on the feasible side, where P grows to its
+  // bound, and nearly linear there close to the root; shallow on the refuted side. So the step is
+  // Newton's from the feasible side (it overshoots at most a little, and its prediction is kept
+  // until a new feasible slope replaces it; once the feasible end has passed it, the steps above
+  // α_lo double from half the tolerance), else Newton's from the top end, else the secant
+  // through both ends, else bisection (also when two probes have not halved the bracket). A step
+  // stays half the tolerance inside it.
+  auto next_alpha = [&](double width) {
+    const double upper = std::min(top, settings.alpha_max);
+    const double vt = 0.5 * eps;  // the target level, between v <= 0 and v > ε
+    auto inside = [&](double a) { return a > lo && (upper == kInf || a < upper - 0.5 * width); };
+    if (std::isfinite(v_lo) && std::isfinite(s_lo) && s_lo > 0.0) {
+      root = lo - (v_lo - vt) / s_lo;
+      creep = 0.5 * width;
+    }
+    double next = std::nan("");
+    if (std::isfinite(root) && inside(root)) {
+      next = root;
+    } else if (std::isfinite(root) && root <= lo) {
+      next = lo + creep;
+      creep *= 2.0;
+    } else if (std::isfinite(v_top) && std::isfinite(s_top) && s_top > 0.0 && inside(top - (v_top - vt) / s_top)) {
+      next = top - (v_top - vt) / s_top;  // from the refuted side it lands below the root
+    } else if (std::isfinite(v_lo) && std::isfinite(v_top) && v_top > v_lo && top < kInf) {
+      // Both Newton steps land outside: the secant through both ends (close to the root both
+      // sides are nearly linear).
+      next = std::clamp(lo + (top - lo) * (vt - v_lo) / (v_top - v_lo), lo + 0.5 * width,
+                        std::max(lo + 0.5 * width, top - 0.5 * width));
+    }
+    // Two probes that have not halved the bracket (far from the root the two one-sided steps
+    // can both make little progress): bisection.
+    const bool slow = top < kInf && widths.size() >= 3 && (top - lo) > 0.5 * widths[widths.size() - 3];
+    if (!std::isfinite(next) || slow || !inside(next))
+      next = upper < kInf ? 0.5 * (lo + upper) : std::max(2.0 * lo, lo + 1.0);
+    return std::min(next, settings.alpha_max);
+  };
+  auto out_of_time = [&] { return elapsed() >= solver.time_limit_s; };
+
+  probe(0.0);
+  if (lo < 0.0)
+    out.message = hi == 0.0 ? "no design at alpha = 0: the dual point refutes every alpha >= 0"
+                            : "alpha = 0 was neither feasible nor refuted (" +
+                                  std::string(to_string(out.probes.back().status)) + ")";
+  int tries_above = 0;  // probes above an unrefuted top end (see below)
+  while (lo >= 0.0) {
+    const double width = search.rel_tol * std::max(lo, 1e-12);
+    if (hi - lo <= width) break;  // closed: both ends classified within the tolerance
+    double next;
+    if (top - lo <= width) {
+      // Closed below a point that is neither feasible nor refuted (0 < v <= ε, or a stalled
+      // solve): the refuted side is just above it. Up to three probes, half the tolerance above
+      // it and then twice as far each time; the interval stays [α_lo, α_hi] (wider) or its
+      // upper end unknown when none refutes.
+      if (tries_above >= 3 || top >= hi) break;
+      next = top + 0.5 * width * std::pow(2.0, tries_above++);
+      if (next >= hi) break;
+    } else if (static_cast<int>(out.probes.size()) >= search.max_solves || out_of_time()) {
+      out.stopped = true;
+      break;
+    } else if (lo >= settings.alpha_max) {
+      out.at_cap = true;
+      break;
+    } else {
+      next = next_alpha(width);
+    }
+    probe(next);
+  }
+  if (lo >= 0.0) out.alpha_lo = lo;
+  if (hi < kInf) out.alpha_hi = hi;
+  if (lo >= 0.0)
+    out.message = "alpha in [" + fmt(out.alpha_lo, 10) + ", " + (hi < kInf ? fmt(hi, 10) : std::string("unknown")) +
+                  "] after " + std::to_string(out.probes.size()) + " margin solves" +
+                  (out.at_cap ? " (alpha_max reached: the supremum may be larger)" : "") +
+                  (out.stopped ? " (stopped by the solve or time limit before the bracket closed)" : "");
+  out.time_s = elapsed();
+  return out;
+}
+
+}  // namespace tsobs::synth
