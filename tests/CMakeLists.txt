@@ -19,6 +19,9 @@ endforeach()
 if(TARGET test_synth)
   target_link_libraries(test_synth PRIVATE tsobs::verify tsobs_reference)
 endif()
+if(TARGET test_pipeline)
+  target_link_libraries(test_pipeline PRIVATE tsobs_reference)
+endif()
 
 # Command-line tests run the real binary (bad input, exit codes, end-to-end runs).
 file(GLOB _cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)

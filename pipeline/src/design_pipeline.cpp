@@ -119,16 +119,20 @@ bool uses_alpha_search(const Settings& s, const std::string& backend) {
 /// cap was reached, the stopping status otherwise (a stopped search is not a design).
 void run_alpha_search(const TSModel& model, const Settings& s, const synth::SolverSettings& solver, Result& res) {
   synth::AlphaSearch as = synth::search_max_alpha(model, s.design, res.backend, solver);
-  const bool decided = !as.stopped && (as.design.has_design || std::isfinite(as.alpha_hi));
+  // Optimal: the bracket closed within its tolerance (or α reached its cap); a wider bracket is a
+  // feasible point whose optimality the interval states.
+  const bool closed = std::isfinite(as.alpha_hi) &&
+                      as.alpha_hi - as.alpha_lo <= synth::AlphaSearchSettings{}.rel_tol * std::max(as.alpha_lo, 1e-12);
+  const bool decided = !as.stopped && (closed || as.at_cap);
   res.run = as.design.has_design ? as.design : as.refuted;
   res.run.backend = res.backend;
   res.run.result.iterations = as.iterations;
   res.run.solve_time_s = as.time_s;
   if (as.design.has_design) {
-    res.run.result.status = decided ? synth::SolveStatus::Optimal
-                                    : (as.stopped && !as.probes.empty() && as.probes.back().status == synth::SolveStatus::TimeLimit
-                                           ? synth::SolveStatus::TimeLimit
-                                           : synth::SolveStatus::IterationLimit);
+    res.run.result.status = decided      ? synth::SolveStatus::Optimal
+                            : !as.stopped ? synth::SolveStatus::Feasible
+                            : as.probes.back().status == synth::SolveStatus::TimeLimit ? synth::SolveStatus::TimeLimit
+                                                                                       : synth::SolveStatus::IterationLimit;
     res.run.result.message = "alpha search: " + as.message;
   }
   res.alpha_search = std::move(as);
@@ -184,18 +188,26 @@ void decide_infeasible(const TSModel& model, const Settings& s, Result& res) {
 /// The certified interval of a verified design's objective from the run's dual point.
 void certify_interval(const TSModel& model, const Settings& s, const GainsFile& g, Result& res) {
   const synth::Objective obj = s.design.objective;
+  if (res.scaling) return;  // the dual is of the scaled problem (see decide_infeasible)
+  // A backend without dual points (ipopt, nlopt): the other side comes from the barrier on the
+  // same problem, so that a backend's "optimal" can be contradicted.
+  const bool borrowed = res.backend != "barrier";
   if (obj == synth::Objective::MaxAlpha) {
+    if (!res.alpha_search && borrowed) res.alpha_search = synth::search_max_alpha(model, s.design, "barrier", s.solver);
     if (res.alpha_search) certify_alpha_interval(model, s, g, res);
     return;
   }
-  if (res.scaling) return;  // the dual is of the scaled problem (see decide_infeasible)
-  std::optional<LmiCertificate> c = provable_certificate(model, s, res.run, synth::CertificatePurpose::ObjectiveBound);
+  synth::DesignRun barrier_run;
+  if (borrowed) barrier_run = synth::solve_design(model, s.design, "barrier", s.solver);
+  std::optional<LmiCertificate> c =
+      provable_certificate(model, s, borrowed ? barrier_run : res.run, synth::CertificatePurpose::ObjectiveBound);
   if (!c) return;
   const verify::ObjectiveBound b = verify::bound_objective(model, *c);
   if (!b.valid) return;
   ObjectiveInterval iv;
   iv.covers = b.covers;
-  iv.upper_by = "the dual bound of the run's dual point, re-checked by verify";
+  iv.upper_by = borrowed ? "the dual bound of a barrier solve of the same problem, re-checked by verify"
+                         : "the dual bound of the run's dual point, re-checked by verify";
   if (obj == synth::Objective::MaxBeta) {
     iv.units = "beta";
     iv.lower = g.beta;
@@ -360,6 +372,13 @@ Result run_design(const TSModel& model, const Settings& settings) {
   g.margin = res.certificate.margin;
   res.limits = g.active_bounds;
   for (const std::string& c : formulation_caps(settings.design, g)) res.limits.push_back(c);
+  // The gains file carries what is known of the optimum (options: no schema change).
+  g.options["optimality"] = res.optimality;
+  if (res.interval)
+    g.options["objective_interval"] = {{"units", res.interval->units},
+                                       {"lower", json_number(res.interval->lower)},
+                                       {"upper", json_number(res.interval->upper)},
+                                       {"relative_width", json_number(res.interval->relative_width)}};
   res.timings.certify_s = since(t);
   res.timings.total_s = since(t0);
   g.total_time_s = res.timings.total_s;
