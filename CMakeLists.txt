@@ -21,6 +21,8 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Ipopt REQUIRED)        # cmake/FindIpopt.cmake (pkg-config only in Debian's 3.11)
 find_package(SuiteSparse REQUIRED)  # cmake/FindSuiteSparse.cmake (CHOLMOD)
+find_package(GiNaC REQUIRED)        # cmake/FindGiNaC.cmake: plant-file expressions (docs/design.md §11)
+find_package(MPFI REQUIRED)         # cmake/FindMPFI.cmake: outward-rounded interval enclosures
 
 # -march=native lets Eigen's dense kernels use the build machine's vector units (AVX2/FMA,
 # AVX-512): the barrier backend's FJRM solve takes about 20 % less time (measured on the benchmark

@@ -8,6 +8,7 @@ PACKAGES=(
   build-essential cmake pkg-config ninja-build
   libeigen3-dev coinor-libipopt-dev libnlopt-cxx-dev libsuitesparse-dev
   catch2 nlohmann-json3-dev libcli11-dev
+  libginac-dev libmpfi-dev
   gnuplot-nox jq
   sdpa dsdp coinor-csdp
   clang libclang-rt-14-dev

@@ -2,5 +2,5 @@ file(GLOB TSOBS_MODEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/
 add_library(tsobs_model ${TSOBS_MODEL_SOURCES})
 add_library(tsobs::model ALIAS tsobs_model)
 target_include_directories(tsobs_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(tsobs_model PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE tsobs_warnings)
+target_link_libraries(tsobs_model PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE GiNaC::GiNaC MPFI::MPFI tsobs_warnings)
 target_compile_definitions(tsobs_model PUBLIC TSOBS_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,243 @@
+// Compiling GiNaC expressions to a stack tape, evaluated at a point or over a box (expression.hpp,
+// docs/design.md §11). GiNaC's own numeric evaluation (evalf) is orders of magnitude slower and
+// knows no interval arithmetic; the tape is what the plant's f, the premises and the certified
+// ranges run on.
+#include "symbolic.hpp"
+
+#include "tsobs/model/format.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace tsobs {
+
+using GiNaC::ex;
+
+namespace {
+
+using Op = Tape::Op;
+using Instr = Tape::Instr;
+
+/// An enclosure of an exact GiNaC number: integers below 2^53 are exact doubles; anything else
+/// (a rational such as 1/3) is to_double() widened by two ulps each way (CLN's conversion is
+/// within one ulp).
+Instr numeric_const(const GiNaC::numeric& q) {
+  const double v = q.to_double();
+  if (!std::isfinite(v)) throw std::invalid_argument("a constant of the expression overflows a double");
+  if (q.is_integer() && std::abs(v) < 9007199254740992.0) return {Op::Const, 0, v, Interval(v)};
+  const double inf = std::numeric_limits<double>::infinity();
+  const double lo = std::nextafter(std::nextafter(v, -inf), -inf), hi = std::nextafter(std::nextafter(v, inf), inf);
+  return {Op::Const, 0, v, Interval(lo, hi)};
+}
+
+class Compiler {
+ public:
+  Compiler(const SymbolSpace::Impl& sp, const std::vector<double>& params) : sp_(sp), params_(params) {}
+
+  void emit(const ex& e, int depth) {
+    // GiNaC's trees are as deep as the parser allows (64) plus what differentiation adds.
+    if (depth > 512) throw std::invalid_argument("expression too deeply nested to evaluate");
+    if (GiNaC::is_exactly_a<GiNaC::numeric>(e)) {
+      const auto& q = GiNaC::ex_to<GiNaC::numeric>(e);
+      if (!q.is_real()) throw std::invalid_argument("a constant of the expression is not real");
+      push(numeric_const(q));
+      return;
+    }
+    if (GiNaC::is_a<GiNaC::symbol>(e)) {
+      symbol(e);
+      return;
+    }
+    if (GiNaC::is_exactly_a<GiNaC::add>(e) || GiNaC::is_exactly_a<GiNaC::mul>(e)) {
+      for (std::size_t i = 0; i < e.nops(); ++i) emit(e.op(i), depth + 1);
+      const int n = static_cast<int>(e.nops());
+      code_.push_back({GiNaC::is_exactly_a<GiNaC::add>(e) ? Op::Add : Op::Mul, n, 0.0, {}});
+      stack_ -= n - 1;
+      return;
+    }
+    if (GiNaC::is_exactly_a<GiNaC::power>(e)) {
+      emit(e.op(0), depth + 1);
+      const ex k = e.op(1);
+      if (GiNaC::is_exactly_a<GiNaC::numeric>(k)) {
+        const auto& q = GiNaC::ex_to<GiNaC::numeric>(k);
+        if (q.is_integer() && GiNaC::abs(q) <= 1 << 20) {
+          code_.push_back({Op::PowInt, static_cast<int>(q.to_long()), 0.0, {}});
+          return;
+        }
+        if (q == GiNaC::numeric(1, 2)) {
+          code_.push_back({Op::Sqrt, 0, 0.0, {}});
+          return;
+        }
+      }
+      emit(k, depth + 1);
+      code_.push_back({Op::Pow, 0, 0.0, {}});
+      --stack_;
+      return;
+    }
+    if (GiNaC::is_a<GiNaC::function>(e)) {
+      emit(e.op(0), depth + 1);
+      code_.push_back({function_op(e), 0, 0.0, {}});
+      return;
+    }
+    throw std::invalid_argument("cannot evaluate '" + printed(e) + "' (a second derivative of sinc, or an unsupported form)");
+  }
+
+  Tape::Instr& last() { return code_.back(); }
+  std::vector<Instr> code_;
+  int stack_ = 0, max_stack_ = 0;
+
+ private:
+  static std::string printed(const ex& e) {
+    std::ostringstream s;
+    s << e;
+    return s.str();
+  }
+  void push(const Instr& i) {
+    code_.push_back(i);
+    max_stack_ = std::max(max_stack_, ++stack_);
+  }
+  void symbol(const ex& e) {
+    for (std::size_t i = 0; i < sp_.variables.size(); ++i)
+      if (e.is_equal(sp_.variables[i])) {
+        push({Op::Var, static_cast<int>(i), 0.0, {}});
+        return;
+      }
+    for (std::size_t i = 0; i < sp_.parameters.size(); ++i)
+      if (e.is_equal(sp_.parameters[i])) {
+        const double v = params_[i];
+        push({Op::Const, 0, v, Interval(v)});
+        return;
+      }
+    if (e.is_equal(sp_.pi)) {
+      // π between the double below it and the next one up.
+      const double lo = 3.141592653589793, hi = std::nextafter(lo, 4.0);
+      push({Op::Const, 0, lo, Interval(lo, hi)});
+      return;
+    }
+    const auto it = sp_.literal_values.find(e);
+    if (it == sp_.literal_values.end()) throw std::invalid_argument("unknown symbol '" + printed(e) + "'");
+    push({Op::Const, 0, it->second, Interval(it->second)});
+  }
+  static Op function_op(const ex& e) {
+    if (GiNaC::is_the_function<GiNaC::sin_SERIAL>(e)) return Op::Sin;
+    if (GiNaC::is_the_function<GiNaC::cos_SERIAL>(e)) return Op::Cos;
+    if (GiNaC::is_the_function<GiNaC::tan_SERIAL>(e)) return Op::Tan;
+    if (GiNaC::is_the_function<GiNaC::exp_SERIAL>(e)) return Op::Exp;
+    if (GiNaC::is_the_function<GiNaC::log_SERIAL>(e)) return Op::Log;
+    if (GiNaC::is_the_function<GiNaC::tanh_SERIAL>(e)) return Op::Tanh;
+    if (GiNaC::is_the_function<ts_abs_SERIAL>(e)) return Op::Abs;
+    if (GiNaC::is_the_function<ts_sign_SERIAL>(e)) return Op::Sign;
+    if (GiNaC::is_the_function<ts_sinc_SERIAL>(e)) return Op::Sinc;
+    if (GiNaC::is_the_function<ts_dsinc_SERIAL>(e)) return Op::Dsinc;
+    throw std::invalid_argument("cannot evaluate the function in '" + printed(e) + "'");
+  }
+  const SymbolSpace::Impl& sp_;
+  const std::vector<double>& params_;
+};
+
+double pow_real(double a, double y) { return std::pow(a, y); }
+
+// Point and interval versions of the unary operations, selected by overloading.
+double apply(Op op, double a) {
+  switch (op) {
+    case Op::Sqrt: return std::sqrt(a);
+    case Op::Exp: return std::exp(a);
+    case Op::Log: return std::log(a);
+    case Op::Sin: return std::sin(a);
+    case Op::Cos: return std::cos(a);
+    case Op::Tan: return std::tan(a);
+    case Op::Tanh: return std::tanh(a);
+    case Op::Abs: return std::abs(a);
+    case Op::Sign: return sign(a);
+    case Op::Sinc: return sinc(a);
+    case Op::Dsinc: return dsinc(a);
+    default: return std::numeric_limits<double>::quiet_NaN();
+  }
+}
+Interval apply(Op op, const Interval& a) {
+  switch (op) {
+    case Op::Sqrt: return sqrt(a);
+    case Op::Exp: return exp(a);
+    case Op::Log: return log(a);
+    case Op::Sin: return sin(a);
+    case Op::Cos: return cos(a);
+    case Op::Tan: return tan(a);
+    case Op::Tanh: return tanh(a);
+    case Op::Abs: return abs(a);
+    case Op::Sign: return sign(a);
+    case Op::Sinc: return sinc(a);
+    case Op::Dsinc: return dsinc(a);
+    default: return Interval::whole();
+  }
+}
+double power_int(double a, int k) { return std::pow(a, k); }
+Interval power_int(const Interval& a, int k) { return pow(a, k); }
+double power(double a, double y) { return pow_real(a, y); }
+Interval power(const Interval& a, const Interval& y) { return pow(a, y); }
+double constant(const Instr& i, double) { return i.point; }
+Interval constant(const Instr& i, const Interval&) { return i.range; }
+
+}  // namespace
+
+template <class T>
+T Tape::run(const T* vars) const {
+  T small[32];
+  std::vector<T> big;
+  T* st = small;
+  if (max_stack_ > 32) {
+    big.resize(static_cast<std::size_t>(max_stack_));
+    st = big.data();
+  }
+  int top = 0;
+  for (const Instr& i : code_) {
+    switch (i.op) {
+      case Op::Const: st[top++] = constant(i, T{}); break;
+      case Op::Var: st[top++] = vars[i.arg]; break;
+      case Op::Add: {
+        T s = st[top - i.arg];
+        for (int k = top - i.arg + 1; k < top; ++k) s = s + st[k];
+        top -= i.arg;
+        st[top++] = s;
+        break;
+      }
+      case Op::Mul: {
+        T s = st[top - i.arg];
+        for (int k = top - i.arg + 1; k < top; ++k) s = s * st[k];
+        top -= i.arg;
+        st[top++] = s;
+        break;
+      }
+      case Op::PowInt: st[top - 1] = power_int(st[top - 1], i.arg); break;
+      case Op::Pow: {
+        const T y = st[--top];
+        st[top - 1] = power(st[top - 1], y);
+        break;
+      }
+      default: st[top - 1] = apply(i.op, st[top - 1]); break;
+    }
+  }
+  return st[0];
+}
+
+double Tape::eval(const double* vars) const { return run(vars); }
+Interval Tape::eval(const Interval* vars) const { return run(vars); }
+
+Tape compile(const Expression& e, const SymbolSpace& space, const std::vector<double>& parameter_values) {
+  const SymbolSpace::Impl& sp = *space.impl();
+  if (parameter_values.size() != sp.parameters.size())
+    throw std::invalid_argument("compile: " + std::to_string(parameter_values.size()) + " parameter values for " +
+                                std::to_string(sp.parameters.size()) + " parameters");
+  for (std::size_t i = 0; i < parameter_values.size(); ++i)
+    if (!std::isfinite(parameter_values[i]))
+      throw std::invalid_argument("parameters." + sp.parameter_names[i] + ": must be finite");
+  Compiler c(sp, parameter_values);
+  c.emit(e.impl()->e, 0);
+  Tape t;
+  t.code_ = std::move(c.code_);
+  t.max_stack_ = std::max(1, c.max_stack_);
+  t.variables_ = e.variables();
+  return t;
+}
+
+}  // namespace tsobs
