@@ -193,6 +193,7 @@ TSModel make_fjrm_model(const FjrmOptions& o) {
     throw std::invalid_argument("input_range: u_min (" + fmt(o.u_min, kRoundTripDigits) + ") > u_max (" + fmt(o.u_max, kRoundTripDigits) + ")");
 
   auto plant = std::make_shared<FjrmPlant>(o.params, o.coordinates, o.premises);
+  plant->set_options(o);
   const FjrmParams& p = o.params;
   const bool full = o.coordinates == FjrmCoordinates::Full;
   const int n = plant->states();

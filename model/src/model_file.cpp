@@ -4,7 +4,11 @@
 #include "tsobs/model/format.hpp"
 
 #include "tsobs/model/fjrm.hpp"
+#include "tsobs/model/sector_model.hpp"
+#include "tsobs/model/trust_checks.hpp"
 
+#include "json_fields.hpp"
+#include "plant_file.hpp"
 #include "json_text.hpp"
 
 #include <algorithm>
@@ -27,134 +31,7 @@ using nlohmann::json;
 
 namespace {
 
-[[noreturn]] void fail(const std::string& field, const std::string& what) {
-  // Keys and names come from the file: no control character may reach the message.
-  throw ModelFileError(detail::printable((field.empty() ? std::string("(root)") : field) + ": " + what));
-}
-
-std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
-std::string at(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
-
-std::string list(const std::vector<std::string>& names) {
-  std::string s;
-  for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
-  return s;
-}
-
-/// Rejects any key of `obj` not in `allowed`.
-void check_keys(const json& obj, const std::string& path, const std::vector<std::string>& allowed) {
-  for (auto it = obj.begin(); it != obj.end(); ++it) {
-    if (std::find(allowed.begin(), allowed.end(), it.key()) == allowed.end())
-      fail(join(path, it.key()), "unknown key (expected one of: " + list(allowed) + ")");
-  }
-}
-
-const json& require(const json& obj, const std::string& path, const std::string& key) {
-  const auto it = obj.find(key);
-  if (it == obj.end()) fail(join(path, key), "missing");
-  return *it;
-}
-
-const json& require_object(const json& j, const std::string& field) {
-  if (!j.is_object()) fail(field, std::string("expected a JSON object, got ") + j.type_name());
-  return j;
-}
-
-const json& require_array(const json& j, const std::string& field) {
-  if (!j.is_array()) fail(field, std::string("expected an array, got ") + j.type_name());
-  return j;
-}
-
-/// A finite number. JSON has no NaN/Inf; a file that spells them as strings is told so.
-double get_number(const json& j, const std::string& field) {
-  if (j.is_number()) {
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(field, "number out of range (" + j.dump() + " overflows a double)");
-    return v;
-  }
-  if (j.is_string()) {
-    std::string s = j.get<std::string>();
-    std::string t;
-    for (char c : s)
-      if (c != ' ' && c != '+' && c != '-') t += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (t == "nan" || t == "inf" || t == "infinity")
-      fail(field, "non-finite value \"" + s + "\" is not allowed (every number must be finite)");
-    fail(field, "expected a number, got the string \"" + s + "\"");
-  }
-  fail(field, std::string("expected a number, got ") + j.type_name());
-}
-
-std::string get_string(const json& j, const std::string& field) {
-  if (!j.is_string()) fail(field, std::string("expected a string, got ") + j.type_name());
-  return j.get<std::string>();
-}
-
-/// Names are printed in reports, plots and CSV headers: no control characters.
-void check_name(const std::string& s, const std::string& field) {
-  if (detail::has_control_character(s))
-    fail(field, "name '" + s + "' contains a control character (names are printed in reports and CSV headers)");
-}
-
-std::vector<std::string> get_names(const json& j, const std::string& field, bool allow_empty, const char* what) {
-  require_array(j, field);
-  if (j.empty() && !allow_empty) fail(field, std::string("no ") + what + " given");
-  std::vector<std::string> out;
-  std::set<std::string> seen;
-  for (std::size_t i = 0; i < j.size(); ++i) {
-    std::string s = get_string(j[i], at(field, i));
-    if (s.empty()) fail(at(field, i), "empty name");
-    check_name(s, at(field, i));
-    if (!seen.insert(s).second) fail(at(field, i), "duplicate name '" + s + "'");
-    out.push_back(std::move(s));
-  }
-  return out;
-}
-
-int index_of(const std::vector<std::string>& names, const std::string& s) {
-  const auto it = std::find(names.begin(), names.end(), s);
-  return it == names.end() ? -1 : static_cast<int>(it - names.begin());
-}
-
-/// max − min must be finite: memberships divide by it (Big = (Q − min)/(max − min)), and the
-/// β search and the Jacobian box sample the domain by lo + t·(hi − lo). With finite bounds whose
-/// difference overflows (−1e308, 1e308) every membership came out 0 or NaN instead of summing to 1.
-void check_width(double lo, double hi, const std::string& field) {
-  if (!std::isfinite(hi - lo))
-    fail(field, "range [" + fmt(lo, kRoundTripDigits) + ", " + fmt(hi, kRoundTripDigits) + "] too wide: max - min overflows a double");
-}
-
-/// [lo, hi] with lo < hi.
-std::pair<double, double> get_interval(const json& j, const std::string& field) {
-  if (!j.is_array() || j.size() != 2) fail(field, "expected [min, max]");
-  const double lo = get_number(j[0], at(field, 0));
-  const double hi = get_number(j[1], at(field, 1));
-  if (!(lo < hi)) fail(field, "min (" + fmt(lo, kRoundTripDigits) + ") >= max (" + fmt(hi, kRoundTripDigits) + ")");
-  check_width(lo, hi, field);
-  return {lo, hi};
-}
-
-/// A box keyed by name ({"x1": [lo, hi], ...}): every name of `names` exactly once, no other key.
-/// `kind` ("state", "input") names the keys in messages, `missing_hint` follows a missing one.
-Box named_box(const json& obj, const std::string& field, const std::vector<std::string>& names, const char* kind,
-              const char* missing_hint) {
-  const int count = static_cast<int>(names.size());
-  Box b;
-  b.lo = Vec::Zero(count);
-  b.hi = Vec::Zero(count);
-  std::vector<bool> given(count, false);
-  for (auto it = obj.begin(); it != obj.end(); ++it) {
-    const int s = index_of(names, it.key());
-    if (s < 0)
-      fail(join(field, it.key()), "unknown " + std::string(kind) + " '" + it.key() + "' (" + kind + "s: " + list(names) + ")");
-    const auto [lo, hi] = get_interval(it.value(), join(field, it.key()));
-    b.lo(s) = lo;
-    b.hi(s) = hi;
-    given[s] = true;
-  }
-  for (int s = 0; s < count; ++s)
-    if (!given[s]) fail(field, "missing " + std::string(kind) + " '" + names[s] + "'" + missing_hint);
-  return b;
-}
+using namespace fields;
 
 json vec_to_json(const Vec& v) {
   json a = json::array();
@@ -187,6 +64,64 @@ std::size_t first_invalid_utf8(const std::string& s) {
   }
   return std::string::npos;
 }
+
+}  // namespace
+
+// ---- fields both the general model and the plant file have ---------------------------------
+
+void fields::read_shared_fields(const json& j, TSModel& m) {
+  const int n = m.n();
+  const int nu = m.m();
+  if (j.contains("input_range")) {
+    const json& r = j["input_range"];
+    if (nu == 0) fail("input_range", "the model has no inputs");
+    Box b;
+    b.lo = Vec::Zero(nu);
+    b.hi = Vec::Zero(nu);
+    if (r.is_array()) {  // one [min, max] for every input
+      const auto [lo, hi] = get_interval(r, "input_range");
+      b.lo.setConstant(lo);
+      b.hi.setConstant(hi);
+    } else {
+      b = named_box(require_object(r, "input_range"), "input_range", m.inputs, "input", "");
+    }
+    m.input_range = b;
+  }
+
+  if (j.contains("mismatch")) {
+    const json& mm = require_object(j["mismatch"], "mismatch");
+    check_keys(mm, "mismatch", {"H", "E", "beta"});
+    Mismatch x;
+    x.H = matrix_from_json(require(mm, "mismatch", "H"), "mismatch.H", n, -1);
+    if (x.H.cols() == 0) fail("mismatch.H", "no columns");
+    x.E = matrix_from_json(require(mm, "mismatch", "E"), "mismatch.E", -1, n);
+    if (x.E.rows() == 0) fail("mismatch.E", "no rows");
+    if (mm.contains("beta")) {
+      const double b = get_number(mm["beta"], "mismatch.beta");
+      if (b < 0.0) fail("mismatch.beta", "must be >= 0, got " + fmt(b, kRoundTripDigits));
+      m.beta_required_structured = b;
+      m.beta_required_structured_from = Provenance::Given;
+    }
+    m.mismatch = x;
+  }
+
+  if (j.contains("jacobian_vertices")) {
+    const json& jv = require_array(j["jacobian_vertices"], "jacobian_vertices");
+    if (jv.empty()) fail("jacobian_vertices", "empty (omit the key when there are none)");
+    for (std::size_t v = 0; v < jv.size(); ++v)
+      m.jacobian_vertices.push_back(matrix_from_json(jv[v], at("jacobian_vertices", v), n, n));
+    m.jacobian_vertices_from = Provenance::Given;
+  }
+
+  if (j.contains("beta_required")) {
+    const double b = get_number(j["beta_required"], "beta_required");
+    if (b < 0.0) fail("beta_required", "must be >= 0, got " + fmt(b, kRoundTripDigits));
+    m.beta_required_upper = b;
+    m.beta_required_upper_from = Provenance::Given;
+  }
+}
+
+namespace {
 
 // ---- the general T-S model -------------------------------------------------------------------
 
@@ -266,50 +201,7 @@ TSModel general_from_json(const json& j) {
                          " (give every state a range)");
   }
 
-  if (j.contains("input_range")) {
-    const json& r = j["input_range"];
-    if (nu == 0) fail("input_range", "the model has no inputs");
-    Box b;
-    b.lo = Vec::Zero(nu);
-    b.hi = Vec::Zero(nu);
-    if (r.is_array()) {  // one [min, max] for every input
-      const auto [lo, hi] = get_interval(r, "input_range");
-      b.lo.setConstant(lo);
-      b.hi.setConstant(hi);
-    } else {
-      b = named_box(require_object(r, "input_range"), "input_range", m.inputs, "input", "");
-    }
-    m.input_range = b;
-  }
-
-  if (j.contains("mismatch")) {
-    const json& mm = require_object(j["mismatch"], "mismatch");
-    check_keys(mm, "mismatch", {"H", "E", "beta"});
-    Mismatch x;
-    x.H = matrix_from_json(require(mm, "mismatch", "H"), "mismatch.H", n, -1);
-    if (x.H.cols() == 0) fail("mismatch.H", "no columns");
-    x.E = matrix_from_json(require(mm, "mismatch", "E"), "mismatch.E", -1, n);
-    if (x.E.rows() == 0) fail("mismatch.E", "no rows");
-    if (mm.contains("beta")) {
-      const double b = get_number(mm["beta"], "mismatch.beta");
-      if (b < 0.0) fail("mismatch.beta", "must be >= 0, got " + fmt(b, kRoundTripDigits));
-      m.beta_required_structured = b;
-    }
-    m.mismatch = x;
-  }
-
-  if (j.contains("jacobian_vertices")) {
-    const json& jv = require_array(j["jacobian_vertices"], "jacobian_vertices");
-    if (jv.empty()) fail("jacobian_vertices", "empty (omit the key when there are none)");
-    for (std::size_t v = 0; v < jv.size(); ++v)
-      m.jacobian_vertices.push_back(matrix_from_json(jv[v], at("jacobian_vertices", v), n, n));
-  }
-
-  if (j.contains("beta_required")) {
-    const double b = get_number(j["beta_required"], "beta_required");
-    if (b < 0.0) fail("beta_required", "must be >= 0, got " + fmt(b, kRoundTripDigits));
-    m.beta_required_upper = b;
-  }
+  fields::read_shared_fields(j, m);
 
   // With linear premises (or a single rule) the model is its own plant: f = ts_rhs, so it can
   // be simulated. Several rules without premises can be designed, not simulated.
@@ -441,10 +333,13 @@ TSModel model_from_json(const json& j, const std::string& source) {
       const std::string plant = get_string(j["plant"], "plant");
       if (plant != "fjrm") fail("plant", "unknown plant '" + plant + "' (expected fjrm)");
       m = fjrm_from_json(j);
+    } else if (j.contains("A") && !j.contains("rules")) {
+      m = plant_file_from_json(j);
     } else {
       m = general_from_json(j);
     }
     m.validate();  // the parser checks everything first; this is the model's own consistency
+    check_given_numbers(m);  // witnesses against the numbers the file gives (trust_checks.hpp)
     return m;
   } catch (const ModelFileError& e) {
     throw ModelFileError(e.what() + suffix);
@@ -517,6 +412,9 @@ json canonical_model_json(const TSModel& m) {
               {{"Jm", p.Jm}, {"Jg", p.Jg}, {"Ja", p.Ja}, {"k1", p.k1}, {"k2", p.k2}, {"k3", p.k3},
                {"Ka", p.Ka}, {"Dg", p.Dg}, {"Da", p.Da}, {"Fv", p.Fv}}}};
   }
+  // A plant file's nonlinearity is in its expressions: their texts, the parameters and the
+  // declared premises (sector_model.cpp).
+  if (m.sector) plant = {{"type", "plant_file"}, {"content", json::parse(m.sector->canonical)}};
   c["plant"] = plant;
   return c;
 }

@@ -155,12 +155,15 @@ bool TSModel::premises_measured() const {
     // Plant premise: measured when every state it depends on is (conservative: a premise of
     // x1 − x2 with only x1 − x2 measured counts as unmeasured).
     if (pr.depends_on.empty()) return false;
-    for (int s : pr.depends_on) {
-      if (s < 0 || s >= n()) return false;
-      if (!in_row_space(C, Vec::Unit(n(), s))) return false;
-    }
+    for (int s : pr.depends_on)
+      if (!state_measured(s)) return false;
   }
   return true;
+}
+
+bool TSModel::state_measured(int s) const {
+  if (s < 0 || s >= n()) return false;
+  return in_row_space(C, Vec::Unit(n(), s));
 }
 
 Vec TSModel::premise_values(const Vec& x) const {

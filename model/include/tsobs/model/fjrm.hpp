@@ -73,8 +73,13 @@ class FjrmPlant final : public Plant {
   const FjrmParams& params() const { return params_; }
   FjrmCoordinates coordinates() const { return coords_; }
   FjrmPremises premise_set() const { return premise_set_; }
+  /// The options make_fjrm_model built the model from (rebuilding with a changed parameter is
+  /// the robustness check of docs/design.md §11).
+  const FjrmOptions& options() const { return options_; }
+  void set_options(const FjrmOptions& o) { options_ = o; }
 
  private:
+  FjrmOptions options_;
   FjrmParams params_;
   FjrmCoordinates coords_;
   FjrmPremises premise_set_;

@@ -39,7 +39,17 @@ struct Premise {
   Vec coeffs;
   /// Indices of the states the premise depends on (to decide whether it is measured).
   std::vector<int> depends_on;
+  /// The premise as an expression of the states, when the model was built from a plant file
+  /// (sector_model.hpp); empty otherwise.
+  std::string expression;
 };
+
+struct SectorForm;  // sector_model.hpp
+
+/// Where a number of the model comes from. Computed: by tsobs, in closed form or by a certified
+/// enclosure (a proof). Given: typed into the model file; tsobs checks it against what it can
+/// witness (docs/design.md §11) and a guarantee built on it names it as an assumption.
+enum class Provenance { Computed, Given };
 
 /// Structured mismatch Δ = H φ with ‖φ‖ <= β‖E e‖ (docs/design.md §3, `structured`).
 struct Mismatch {
@@ -92,8 +102,15 @@ struct TSModel {
   /// bounds ‖Δ‖/‖e‖ (for the FJRM beta_required_upper = ‖H‖·β_s·‖E‖).
   std::optional<double> beta_required_structured;
 
+  /// Provenance of beta_required_upper, beta_required_structured and jacobian_vertices.
+  Provenance beta_required_upper_from = Provenance::Computed;
+  Provenance beta_required_structured_from = Provenance::Computed;
+  Provenance jacobian_vertices_from = Provenance::Computed;
+
   /// The nonlinear plant, when there is one (null for a bare T-S model).
   std::shared_ptr<const Plant> plant;
+  /// The sector form, when the model was built from a plant file (sector_model.hpp).
+  std::shared_ptr<const SectorForm> sector;
 
   int n() const { return static_cast<int>(states.size()); }
   int m() const { return static_cast<int>(inputs.size()); }
@@ -104,6 +121,9 @@ struct TSModel {
   /// True when every premise depends on measured states only (then ẑ = z and `nominal`
   /// proves the observer). A model with one rule has no premise and counts as measured.
   bool premises_measured() const;
+  /// True when state s lies in the row space of C (it is measured, possibly through a
+  /// combination of the outputs).
+  bool state_measured(int s) const;
 
   /// Premise values at x: from the plant when there is one, else coeffs·x.
   /// Throws std::logic_error when the model has no way to compute them.
