@@ -21,6 +21,7 @@
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/pipeline/design_pipeline.hpp"
+#include "tsobs/pipeline/robustness.hpp"
 #include "tsobs/synth/sdpa.hpp"
 
 #include <nlohmann/json.hpp>
@@ -49,7 +50,30 @@ struct DesignCommand {
   std::uint64_t seed = 1;
   std::string formulation = "full";
   std::string scale_states = "none";
+  bool robustness = true;
 };
+
+/// How far each physical parameter can move with the design still proved (robustness.hpp).
+void report_robustness(std::ostream& rep, nlohmann::json& j, const TSModel& model, const pipeline::Result& r,
+                       const pipeline::Settings& s) {
+  const pipeline::Robustness rb = pipeline::parameter_robustness(model, *r.gains, s.certify);
+  if (rb.parameters.empty()) return;
+  rep << "Robustness (one parameter at a time: the model rebuilt with the changed value, the same gains re-proved by verify"
+      << (rb.observer ? ", the LMI and the observer guarantee" : ", the LMI") << "; each end shown was itself re-proved, "
+      << "values in between are not each proved; " << rb.proofs << " proofs, " << fmt(rb.time_s, 3) << " s):\n";
+  j["robustness"] = nlohmann::json::array();
+  for (const auto& p : rb.parameters) {
+    auto end = [](double v, bool at_limit) { return (at_limit ? ">= " : "") + fmt(100.0 * v, 4) + " %"; };
+    rep << "  " << p.name << " = " << fmt(p.value) << ": proved from -" << end(p.down, p.down_at_limit) << " to +"
+        << end(p.up, p.up_at_limit) << "\n";
+    if (!p.down_reason.empty()) rep << "      below: " << p.down_reason << "\n";
+    if (!p.up_reason.empty()) rep << "      above: " << p.up_reason << "\n";
+    j["robustness"].push_back({{"parameter", p.name}, {"value", p.value}, {"down", p.down}, {"up", p.up},
+                               {"down_at_limit", p.down_at_limit}, {"up_at_limit", p.up_at_limit},
+                               {"down_reason", p.down_reason}, {"up_reason", p.up_reason}});
+  }
+  if (!rb.complete) rep << "  (time limit: some parameters were not searched)\n";
+}
 
 void print_certificate(std::ostream& os, const InfeasibilityCertificate& cert, bool vertices) {
   os << "  dual certificate (Z_i >= 0, C Z_i = 0, sum_i (A_i Z_i + Z_i A_i' + 2 alpha Z_i) >= 0):\n";
@@ -178,7 +202,7 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
         << (r.point_verified ? "would verify" : "does not verify either") << " (" << cert.message << ")\n";
   }
   rep << "  margin " << fmt(cert.margin, 4) << " against a rounding bound of " << fmt(cert.proof_bound, 3) << "\n";
-  rep << "Observer guarantee: " << (r.observer_proved ? "PROVED" : "NOT proved") << " - "
+  rep << "Observer guarantee: " << (r.verified() && r.finished ? cert.headline() : std::string("NOT proved")) << " - "
       << (r.finished ? cert.guarantee : std::string("nothing is claimed for a stopped run")) << "\n";
   j["alpha"] = g.alpha;
   j["beta"] = json_number(g.beta);
@@ -188,6 +212,7 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
   j["cond_P"] = json_number(g.cond_P);
   j["active_bounds"] = r.limits;
   j["guarantee"] = cert.guarantee;
+  j["assumptions"] = cert.assumptions;
   j["message"] = cert.message;
   j["stopped_point_verdict"] = verify::to_string(cert.verdict);
   if (r.scaled_certificate) j["scaled_verdict"] = verify::to_string(r.scaled_certificate->verdict);
@@ -241,7 +266,13 @@ int run_design(const DesignCommand& o) {
           << "): certified upper bound " << fmt(r.beta_required) << ", global-search lower estimate "
           << fmt(r.beta_required_lower) << " (" << r.beta_bound->evaluations << " evaluations, seed " << o.seed << ", "
           << fmt(r.beta_bound->time_s, 3) << " s)\n";
+      const auto& given = structured ? r.beta_bound->given_structured : r.beta_bound->given_upper;
+      if (given)
+        rep << "  the model file gives " << (structured ? "mismatch.beta = " : "beta_required = ") << fmt(*given)
+            << ": not contradicted by the search (attained " << fmt(r.beta_required_lower)
+            << "), not proved by tsobs - an assumption of the guarantee below\n";
     }
+    if (!r.beta_note.empty()) rep << "Required beta: " << r.beta_note << "\n";
     const synth::SolveResult& sr = r.run.result;
     rep << "Solver: " << synth::to_string(sr.status) << " (" << sr.raw_status_name << ", code " << sr.raw_status << "), "
         << sr.iterations << " iterations, " << fmt(r.run.solve_time_s, 3) << " s; objective " << fmt(r.run.objective, 10)
@@ -262,6 +293,7 @@ int run_design(const DesignCommand& o) {
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
     } else {
       report_design(rep, j, r, settings);
+      if (r.verified() && o.robustness) report_robustness(rep, j, model, r, settings);
       if (r.verified() && !o.output.empty()) {
         write_gains_file_atomic(o.output, *r.gains);
         rep << "Gains written to " << o.output << "\n";
@@ -325,6 +357,9 @@ Runner add_design(CLI::App& app) {
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
+  app.add_flag("!--no-robustness", o->robustness,
+               "Skip the robustness report (how far each physical parameter of a plant file or the FJRM can move with "
+               "the design still proved)");
   return [o] { return run_design(*o); };
 }
 

@@ -21,6 +21,7 @@ struct VerifyOptions {
   bool json = false;
   int combinations = 200;
   std::uint64_t seed = 1;
+  std::string against;
 };
 
 int run_verify(const VerifyOptions& o) {
@@ -30,8 +31,17 @@ int run_verify(const VerifyOptions& o) {
   cs.random_combinations = o.combinations;
   cs.seed = o.seed;
   cs.validate();
-  const verify::Certificate c = verify::certify(model, g, cs);
-  const bool proved = c.verdict == verify::Verdict::Verified && c.covers_observer;
+  // --against: the gains belong to MODEL (checked), and are re-proved on OTHER's rules.
+  TSModel other;
+  if (!o.against.empty()) {
+    (void)verify::certify(model, g, cs);  // GainsFileError (exit 2) when the gains are not MODEL's
+    other = load_model_file(o.against);
+    cs.other_model = true;
+  }
+  const TSModel& target = o.against.empty() ? model : other;
+  const verify::Certificate c = verify::certify(target, g, cs);
+  const std::string other_fp = o.against.empty() ? "" : model_fingerprint(other);
+  const bool proved = c.verdict == verify::Verdict::Verified && c.observer_proved();
   if (o.json) {
     nlohmann::json j = {{"verdict", verify::to_string(c.verdict)},
                         {"message", c.message},
@@ -45,13 +55,22 @@ int run_verify(const VerifyOptions& o) {
                         {"beta_required", json_number(g.beta_required)},
                         {"observer_proved", proved},
                         {"guarantee", c.guarantee},
+                        {"assumptions", c.assumptions},
+                        {"against", o.against.empty() ? nlohmann::json(nullptr) : nlohmann::json(o.against)},
+                        {"against_fingerprint", other_fp.empty() ? nlohmann::json(nullptr) : nlohmann::json(other_fp)},
+                        {"fingerprint_differs", !other_fp.empty() && other_fp != g.model_fingerprint},
                         {"blocks", nlohmann::json::array()}};
     for (const auto& b : c.blocks)
       j["blocks"].push_back({{"name", b.name}, {"lambda_max", b.lambda_max}, {"proof_bound", b.proof_bound}, {"proved", b.proved}});
     std::cout << j.dump(2) << "\n";
   } else {
-    std::cout << "Verify " << o.gains_path << " against " << model.name << " (condition " << g.condition << ", "
+    std::cout << "Verify " << o.gains_path << " against " << target.name << " (condition " << g.condition << ", "
               << c.blocks.size() << " blocks rebuilt from P and the recovered G_i)\n";
+    if (!o.against.empty())
+      std::cout << "  --against " << o.against << ": its fingerprint " << other_fp
+                << (other_fp == g.model_fingerprint ? " is the gains file's" : " differs from the gains file's " + g.model_fingerprint)
+                << " (designed for " << o.model_path << "); the same P and G_i are re-proved on its rules"
+                << " with its own certified numbers\n";
     int shown = 0;
     for (const auto& b : c.blocks) {
       if (shown++ >= 20) { std::cout << "  ...\n"; break; }
@@ -61,7 +80,8 @@ int run_verify(const VerifyOptions& o) {
     std::cout << "  max Re eig(A_i - G_i C) = " << fmt(c.max_real_eig_rules)
               << ", over random convex combinations = " << fmt(c.max_real_eig_combinations) << "\n";
     std::cout << "Verdict: " << verify::to_string(c.verdict) << " - " << c.message << "\n";
-    std::cout << "Observer guarantee: " << (proved ? "PROVED" : "NOT proved") << " - " << c.guarantee << "\n";
+    std::cout << "Observer guarantee: " << (c.verdict == verify::Verdict::Verified ? c.headline() : std::string("NOT proved"))
+              << " - " << c.guarantee << "\n";
   }
   return c.verdict == verify::Verdict::Verified ? kExitOk : kExitNotVerified;
 }
@@ -75,6 +95,10 @@ Runner add_verify(CLI::App& app) {
   app.add_option("--combinations", o->combinations, "Random convex combinations of the rules to check")
       ->check(integer_at_least("the number of combinations", 0));
   app.add_option("--seed", o->seed, "Seed of the random combinations")->check(integer_at_least("the seed", 0));
+  app.add_option("--against", o->against,
+                 "Re-prove the gains (designed for MODEL) on this other model file, e.g. the plant with changed "
+                 "parameters; its fingerprint may differ")
+      ->check(CLI::ExistingFile);
   return [o] { return run_verify(*o); };
 }
 

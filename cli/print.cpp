@@ -1,6 +1,7 @@
 #include "print.hpp"
 
 #include "tsobs/model/model_file.hpp"
+#include "tsobs/model/sector_model.hpp"
 
 #include <Eigen/Eigenvalues>
 
@@ -44,15 +45,28 @@ void print_model(std::ostream& os, const TSModel& model) {
   if (model.premises.empty()) {
     os << "  premises: none (local models given directly)\n";
   } else {
-    os << "  premises (" << model.premises.size() << "):\n";
-    for (const auto& pr : model.premises) {
-      os << "    " << pr.name << " in [" << fmt(pr.min, 8) << ", " << fmt(pr.max, 8) << "]";
-      if (!pr.depends_on.empty()) {
-        os << "  depends on";
-        for (int s : pr.depends_on) os << " " << model.states[s];
+    os << "  premises (" << model.premises.size() << ")" << (model.sector ? ", ranges certified by interval arithmetic" : "")
+       << ":\n";
+    for (std::size_t j = 0; j < model.premises.size(); ++j) {
+      const Premise& pr = model.premises[j];
+      os << "    " << pr.name << (pr.expression.empty() ? "" : " = " + pr.expression) << (model.sector ? "\n      certified" : "")
+         << " in [" << fmt(pr.min, 8) << ", " << fmt(pr.max, 8) << "]";
+      if (model.sector) os << ",";
+      if (model.sector) {
+        const auto& r = model.sector->report.premises[j];
+        os << " sampled [" << fmt(r.sampled_lo, 8) << ", " << fmt(r.sampled_hi, 8) << "] (" << r.boxes << " boxes"
+           << (r.converged ? "" : ", box budget spent: the certified range is wider than it need be") << ")";
       }
+      if (!pr.depends_on.empty()) {
+        os << (model.sector ? "\n      depends on" : "  depends on");
+        for (int s : pr.depends_on) os << " " << model.states[s] << (model.state_measured(s) ? " (measured)" : " (not measured)");
+      }
+      if (model.sector) os << "; |grad " << pr.name << "| <= " << fmt(model.sector->report.premises[j].lipschitz, 6) << " (certified)";
       os << "\n";
     }
+    if (model.sector)
+      os << "  " << model.rules() << " rules = 2^" << model.premises.size()
+         << " (Table 2 order: premise 1 the most significant bit, Big = its max); exact on the domain: sum_i h_i A_i = A(x)\n";
     os << "  premises measured: " << (model.premises_measured() ? "yes" : "no (they depend on unmeasured states)")
        << "\n";
   }
@@ -61,6 +75,20 @@ void print_model(std::ostream& os, const TSModel& model) {
     for (int j = 0; j < model.n(); ++j)
       os << " " << model.states[j] << " in [" << fmt(model.domain->lo(j), 5) << ", " << fmt(model.domain->hi(j), 5) << "]";
     os << "\n";
+  }
+  if (model.sector) {
+    const SectorReport& rep = model.sector->report;
+    os << "  Jacobian box (dmvt): ";
+    if (!rep.jacobian_note.empty()) {
+      os << "none - " << rep.jacobian_note << "\n";
+    } else {
+      os << rep.jacobian_entries.size() << " entr" << (rep.jacobian_entries.size() == 1 ? "y varies" : "ies vary") << ", "
+         << model.jacobian_vertices.size() << " vertices" << (model.jacobian_vertices_from == Provenance::Given ? " (the file's own, checked by sampling)" : ", certified") << "\n";
+      for (const auto& [at, range] : rep.jacobian_entries)
+        os << "    J" << at << " in [" << fmt(range.lo, 8) << ", " << fmt(range.hi, 8) << "]\n";
+    }
+    os << "  construction: certified premise ranges " << fmt(rep.range_time_s * 1e3, 3) << " ms, whole model "
+       << fmt(rep.total_time_s * 1e3, 3) << " ms\n";
   }
   os << "Rules and eigenvalues of A_i:\n";
   for (int i = 0; i < model.rules(); ++i) {
@@ -110,7 +138,25 @@ nlohmann::json analyze_json(const TSModel& model, const DetectabilityReport& rep
   j["inputs"] = model.inputs;
   j["rules"] = model.rules();
   j["premises"] = nlohmann::json::array();
-  for (const auto& pr : model.premises) j["premises"].push_back({{"name", pr.name}, {"min", pr.min}, {"max", pr.max}});
+  for (std::size_t k = 0; k < model.premises.size(); ++k) {
+    const Premise& pr = model.premises[k];
+    nlohmann::json jp = {{"name", pr.name}, {"min", pr.min}, {"max", pr.max}};
+    jp["depends_on"] = nlohmann::json::array();
+    for (int s : pr.depends_on) jp["depends_on"].push_back({{"state", model.states[s]}, {"measured", model.state_measured(s)}});
+    if (model.sector) {
+      const auto& r = model.sector->report.premises[k];
+      jp["expression"] = pr.expression;
+      jp["certified"] = {r.certified.lo, r.certified.hi};
+      jp["sampled"] = {r.sampled_lo, r.sampled_hi};
+      jp["lipschitz"] = json_number(r.lipschitz);
+      jp["boxes"] = r.boxes;
+    }
+    j["premises"].push_back(jp);
+  }
+  if (model.sector) {
+    j["sector"] = {{"range_time_s", model.sector->report.range_time_s}, {"total_time_s", model.sector->report.total_time_s},
+                   {"jacobian_vertices", model.jacobian_vertices.size()}, {"jacobian_note", model.sector->report.jacobian_note}};
+  }
   j["premises_measured"] = model.premises_measured();
   j["detectable"] = rep.detectable;
   j["tolerance"] = rep.tolerance;

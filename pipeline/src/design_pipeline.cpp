@@ -67,13 +67,33 @@ bool detectability_decides(const TSModel& model, const Settings& s, Result& res)
   return true;
 }
 
+std::string point(const TSModel& m, const Vec& x) {
+  std::string s = "(";
+  for (Eigen::Index i = 0; i < x.size(); ++i) s += (i ? ", " : "") + m.states[static_cast<std::size_t>(i)] + " = " + fmt(x(i), 8);
+  return s + ")";
+}
+
+/// The global search needs a domain and memberships it can evaluate (premises, or one rule), and
+/// the input range when the B_i differ.
+std::string why_no_search(const TSModel& m) {
+  if (!m.domain) return "the model has no domain";
+  if (m.rules() > 1 && m.premises.empty()) return "the model has no premises (its memberships cannot be evaluated)";
+  if (!m.common_b() && m.m() > 0 && !m.input_range) return "the B_i differ and the model has no input range";
+  return "";
+}
+
 /// Step 2: the β the domain requires (Eq 35), on the original model: β_req is a property of the
-/// plant in its own coordinates.
+/// plant in its own coordinates. Only tsobs's own certified bounds are recorded as "certified";
+/// a number the model file gives is checked against the search's attained ratio — refused with
+/// the witness when exceeded, otherwise left to verify as a named assumption.
 void beta_required(const TSModel& model, const Settings& s, double time_left, Result& res) {
   const bool structured = s.design.condition == Condition::Structured;
-  if (!s.compute_beta_required) {
-    const std::optional<double>& known = structured ? model.beta_required_structured : model.beta_required_upper;
-    if (known) res.beta_required = *known;
+  const std::optional<double>& known = structured ? model.beta_required_structured : model.beta_required_upper;
+  const Provenance from = structured ? model.beta_required_structured_from : model.beta_required_upper_from;
+  const std::string no_search = why_no_search(model);
+  if (!s.compute_beta_required || !no_search.empty()) {
+    if (known && from == Provenance::Computed) res.beta_required = *known;
+    if (s.compute_beta_required) res.beta_note = "no global search of the required beta: " + no_search;
     return;
   }
   synth::BetaBoundSettings bs = s.beta;
@@ -84,11 +104,27 @@ void beta_required(const TSModel& model, const Settings& s, double time_left, Re
   bs.validate();
   res.beta_bound = synth::compute_beta_bound(model, bs);
   const synth::BetaBound& bb = *res.beta_bound;
+  if (!structured && bb.given_upper_contradicted)
+    throw std::invalid_argument("beta_required: the model file gives beta_req <= " + fmt(*bb.given_upper) +
+                                ", but ||Delta|| / ||e|| = " + fmt(bb.lower) + " is attained at x = " + point(model, bb.x) +
+                                ", x^ = " + point(model, bb.x_hat) +
+                                " (global search): the given bound is wrong for this model");
   if (structured) {
+    // Δ must lie in range(H) for the structured condition to mean anything: the search's
+    // residual ‖Δ − Hφ‖/‖Δ‖ is ~1e-16 when it does; 1e-6 is far above that rounding.
+    if (bb.structured_residual > 1e-6)
+      throw std::invalid_argument("mismatch.H: the mismatch Delta is not in the range of H (||Delta - H phi|| / ||Delta|| = " +
+                                  fmt(bb.structured_residual) + " at points of the global search): the structured "
+                                  "condition would prove nothing for this model");
+    if (bb.given_structured_contradicted)
+      throw std::invalid_argument("mismatch.beta: the model file gives beta_s = " + fmt(*bb.given_structured) +
+                                  ", but ||phi|| / ||E e|| = " + fmt(*bb.structured_lower) + " is attained at x = " +
+                                  point(model, bb.structured_x) + ", x^ = " + point(model, bb.structured_x_hat) +
+                                  " (global search): the given bound is wrong for this model");
     if (bb.structured_upper) res.beta_required = *bb.structured_upper;
     if (bb.structured_lower) res.beta_required_lower = *bb.structured_lower;
   } else {
-    res.beta_required = bb.upper;
+    if (std::isfinite(bb.upper)) res.beta_required = bb.upper;
     res.beta_required_lower = bb.lower;
   }
 }
@@ -202,7 +238,7 @@ Result run_design(const TSModel& model, const Settings& settings) {
   res.message = res.finished ? res.certificate.message
                              : std::string("the run was stopped (") + synth::to_string(res.run.result.status) +
                                    ") before the backend finished; not a design";
-  res.observer_proved = res.verified() && res.certificate.covers_observer;
+  res.observer_proved = res.verified() && res.certificate.observer_proved();
   g.verdict = verify::to_string(res.verdict);
   g.margin = res.certificate.margin;
   res.limits = g.active_bounds;

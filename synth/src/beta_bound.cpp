@@ -49,6 +49,7 @@
 
 #include "tsobs/synth/beta_bound.hpp"
 #include "tsobs/model/format.hpp"
+#include "tsobs/model/sector_model.hpp"
 
 #include <nlopt.hpp>
 
@@ -297,6 +298,11 @@ void BetaBoundSettings::validate() const {
   parse_search(algorithm);
 }
 
+std::optional<double> sector_beta_upper(const TSModel& model) {
+  if (!model.sector || !model.domain) return std::nullopt;
+  return model.sector->beta_upper;  // sector_model.cpp: the derivation and the enclosures
+}
+
 std::optional<double> linear_premise_beta_upper(const TSModel& model) {
   const int n = model.n();
   const int r = model.rules();
@@ -385,9 +391,13 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
   out.x_hat = s.best_x_hat();
   out.u = s.best_u();
 
-  if (model.beta_required_upper) {
+  if (model.beta_required_upper && model.beta_required_upper_from == Provenance::Given) out.given_upper = model.beta_required_upper;
+  if (model.beta_required_upper && model.beta_required_upper_from == Provenance::Computed) {
     out.upper = *model.beta_required_upper;
     out.upper_source = "model (closed form)";
+  } else if (const auto sb = sector_beta_upper(model)) {
+    out.upper = *sb;
+    out.upper_source = "sector bound: || sum_j G_j (|A^(j)| xbar + |B^(j)| ubar) ||, G_j = certified sup ||grad z_j|| (interval enclosure)";
   } else if (const auto b = linear_premise_beta_upper(model)) {
     out.upper = *b;
     out.upper_source = "linear premises: sum_j 2||c_j||/(max_j - min_j) * max_i || |A_i - Abar| xbar + |B_i - Bbar| ubar ||";
@@ -405,7 +415,12 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
     out.structured_x_hat = ss.best_x_hat();
     out.structured_residual = ss.residual();
   }
-  out.structured_upper = model.beta_required_structured;
+  if (model.beta_required_structured) {
+    if (model.beta_required_structured_from == Provenance::Computed)
+      out.structured_upper = model.beta_required_structured;
+    else
+      out.given_structured = model.beta_required_structured;
+  }
 
   // An attained ratio above a certified bound means the bound is wrong — beyond rounding. The
   // ratio's rounding error is dominated by the cancellation in the grades, Q_j − Q̂_j: relative
@@ -436,6 +451,15 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
         << fmt(out.structured_residual);
   }
   msg << "; " << out.evaluations << " evaluations (" << settings.algorithm << " + LN_BOBYQA polish)";
+  if (out.given_upper && above(out.lower, *out.given_upper, slack(out.x, out.x_hat))) {
+    out.given_upper_contradicted = true;
+    msg << "; the attained ratio exceeds the model file's beta_required = " << fmt(*out.given_upper);
+  }
+  if (out.given_structured && out.structured_lower &&
+      above(*out.structured_lower, *out.given_structured, slack(out.structured_x, out.structured_x_hat))) {
+    out.given_structured_contradicted = true;
+    msg << "; the attained structured ratio exceeds the model file's mismatch.beta = " << fmt(*out.given_structured);
+  }
   if (above(out.lower, out.upper, slack(out.x, out.x_hat)) ||
       (out.structured_lower && out.structured_upper &&
        above(*out.structured_lower, *out.structured_upper, slack(out.structured_x, out.structured_x_hat)))) {

@@ -17,6 +17,7 @@
 // This file must never include anything from synth/ (docs/design.md §9).
 
 #include "tsobs/verify/certify.hpp"
+#include "tsobs/model/sector_model.hpp"
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/format.hpp"
 
@@ -321,12 +322,20 @@ double max_real_eig(const Mat& M) {
 
 }  // namespace
 
+std::string Certificate::headline() const {
+  if (!covers_observer) return "NOT proved";
+  if (assumptions.empty()) return "PROVED";
+  std::string s = "proved, assuming ";
+  for (std::size_t i = 0; i < assumptions.size(); ++i) s += (i ? "; " : "") + assumptions[i];
+  return s;
+}
+
 Certificate certify(const TSModel& model, const GainsFile& gains, const CertifySettings& settings) {
   settings.validate();
   model.validate();
 
   // --- does the gains file belong to this model? (bad input, not a verdict)
-  if (!gains.model_fingerprint.empty()) {
+  if (!gains.model_fingerprint.empty() && !settings.other_model) {
     const std::string fp = model_fingerprint(model);
     if (fp != gains.model_fingerprint)
       throw GainsFileError("model_fingerprint: the gains file was designed for model " + gains.model_fingerprint +
@@ -564,6 +573,8 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
     case ObserverCoverage::MeasuredPremises:
       if (model.premises_measured()) {
         out.covers_observer = true;
+        if (!model.domain && !model.premises.empty())
+          out.assumptions.push_back("the premises stay within their given ranges (the model has no domain to check them on)");
         out.guarantee = "the premises are measured (z^ = z), so the LMI covers the observer: the error decays at least as "
                         "fast as exp(-" + fmt(gains.alpha, 3) + " t) in the P-norm";
       } else {
@@ -573,38 +584,69 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
       }
       break;
     case ObserverCoverage::BetaBound: {
-      // The certified required β. lipschitz: the gains file's record and the model's own
-      // closed-form bound of Eq 35, whichever is larger (both claim to be upper bounds of the
-      // same quantity; the larger is the safe one). structured: the model's bound β_s of
-      // ‖φ‖ <= β_s‖E e‖ when it has one (a different quantity from Eq 35's β), else the record.
-      double req = gains.beta_required;
+      // The required β the proof may use. Proved: the gains file's record (tsobs's certified
+      // bound at design time) and, for lipschitz, the model's own closed form when tsobs computed
+      // it (the FJRM's), whichever is larger; for structured the model's β_s when computed.
+      // Given: the model file's beta_required / mismatch.beta — a number tsobs could not
+      // contradict (the design refuses one it can), used only as a named assumption.
+      const bool lip = cond == Condition::Lipschitz;
+      double proved = lip && !settings.other_model ? gains.beta_required : std::nan("");
       std::string src = "gains file";
-      if (cond == Condition::Lipschitz && model.beta_required_upper &&
-          (std::isnan(req) || *model.beta_required_upper > req)) {
-        req = *model.beta_required_upper;
-        src = "model, closed form";
+      const std::optional<double>& model_req = lip ? model.beta_required_upper : model.beta_required_structured;
+      const Provenance from = lip ? model.beta_required_upper_from : model.beta_required_structured_from;
+      if (model_req && from == Provenance::Computed && (std::isnan(proved) || *model_req > proved)) {
+        proved = *model_req;
+        src = lip ? "model, closed form" : "model, structured bound";
       }
-      if (cond == Condition::Structured && model.beta_required_structured) {
-        req = *model.beta_required_structured;
-        src = "model, structured bound";
+      if (lip && model.sector && std::isfinite(model.sector->beta_upper) &&
+          (std::isnan(proved) || model.sector->beta_upper > proved)) {
+        proved = model.sector->beta_upper;
+        src = "model, sector bound of the plant file";
       }
-      if (std::isnan(req)) {
+      if (!lip && std::isnan(proved) && !model_req && std::isfinite(gains.beta_required) && !settings.other_model)
+        proved = gains.beta_required;
+      const std::optional<double> given =
+          model_req && from == Provenance::Given ? model_req : std::optional<double>{};
+      const char* what = lip ? "beta_req" : "beta_s";
+      const char* field = lip ? "beta_required" : "mismatch.beta";
+      if (std::isfinite(proved) && gains.beta >= proved) {
+        out.covers_observer = true;
+        out.guarantee = "the observer is proved: tolerable beta* = " + fmt(gains.beta, 6) + " >= certified required beta = " +
+                        fmt(proved, 6) + " (" + src + "), ratio beta*/beta_req = " + fmt(gains.beta / proved, 4) + domain_note;
+      } else if (given && gains.beta >= *given) {
+        out.covers_observer = true;
+        out.assumptions.push_back(std::string(what) + " <= " + fmt(*given, 6) + " as given in the model file (" + field + ")");
+        out.guarantee = "tolerable beta* = " + fmt(gains.beta, 6) + " >= " + fmt(*given, 6) + ", the " + what +
+                        " the model file gives (" + field + "), which tsobs neither proved nor contradicted" +
+                        (std::isfinite(proved) ? "; tsobs's own certified bound is " + fmt(proved, 6) + ", which beta* does not cover"
+                                               : std::string("; tsobs has no certified bound of its own")) +
+                        domain_note;
+      } else if (!std::isfinite(proved) && !given) {
         out.covers_observer = false;
-        out.guarantee = "tolerable beta* = " + fmt(gains.beta, 3) +
-                        ", but no certified bound of the required beta (Eq 35) is known, so Eq 34 is not shown";
+        out.guarantee = "tolerable beta* = " + fmt(gains.beta, 3) + ", but no certified bound of the required beta (" +
+                        (lip ? "Eq 35" : "||phi|| / ||E e||") + ") is known" +
+                        (model.domain ? "" : " (the model has no domain)") + ", so the observer is not shown";
       } else {
-        out.covers_observer = gains.beta >= req;
-        out.guarantee = std::string(out.covers_observer ? "the observer is proved" : "the observer is NOT proved") +
-                        ": tolerable beta* = " + fmt(gains.beta, 6) + (out.covers_observer ? " >= " : " < ") +
-                        "certified required beta = " + fmt(req, 6) + " (" + src + "), ratio beta*/beta_req = " +
-                        fmt(gains.beta / req, 4) + (out.covers_observer ? domain_note : "");
+        const double req = std::isfinite(proved) ? proved : *given;
+        out.covers_observer = false;
+        out.guarantee = "the observer is NOT proved: tolerable beta* = " + fmt(gains.beta, 6) + " < required beta = " +
+                        fmt(req, 6) + " (" + (std::isfinite(proved) ? src : std::string("as given, ") + field) +
+                        "), ratio beta*/beta_req = " + fmt(gains.beta / req, 4);
       }
       break;
     }
     case ObserverCoverage::JacobianBox:
       out.covers_observer = true;
-      out.guarantee = "the Jacobian box covers f(x) - f(x^) = J(xi) e on the domain: the observer is proved (decay rate " +
-                      fmt(gains.alpha, 3) + ") while the trajectory and the estimate stay in the domain the box was built on";
+      if (model.jacobian_vertices_from == Provenance::Given)
+        out.assumptions.push_back(std::string("the plant's Jacobian lies in the convex hull of the jacobian_vertices the model "
+                                              "file gives, on the domain") +
+                                  (model.plant && model.domain ? " (not contradicted at the sampled points)"
+                                                               : " (the model has no plant or domain to check them on)"));
+      out.guarantee = std::string(model.jacobian_vertices_from == Provenance::Given
+                                      ? "with the given Jacobian vertices covering f(x) - f(x^) = J(xi) e on the domain"
+                                      : "the certified Jacobian box covers f(x) - f(x^) = J(xi) e on the domain") +
+                      ": the observer's error decays at rate " + fmt(gains.alpha, 3) +
+                      " while the trajectory and the estimate stay in the domain the box was built on";
       break;
   }
   return out;

@@ -89,6 +89,8 @@ struct Result {
   std::optional<synth::BetaBound> beta_bound;
   double beta_required = std::numeric_limits<double>::quiet_NaN();
   double beta_required_lower = std::numeric_limits<double>::quiet_NaN();
+  /// Why no global search ran for a condition with a β (no domain, no premises, ...), or empty.
+  std::string beta_note;
 
   synth::DesignRun run;  ///< the solve (status "not run" when the run ended before it)
   /// The backend finished (Optimal or Feasible): only then is a verified point a design.
@@ -107,7 +109,8 @@ struct Result {
   verify::Verdict verdict = verify::Verdict::Inconclusive;
   /// The point verify checked proved (for a stopped run: "it would verify").
   bool point_verified = false;
-  /// Verified, and the proof covers the observer on the domain (certificate.guarantee says why).
+  /// Verified, and the proof covers the observer on the domain with no assumption
+  /// (certificate.guarantee says why; certificate.assumptions lists what it rests on otherwise).
   bool observer_proved = false;
   /// Bounds at their limit and caps of the formulation itself (α ≤ α_max, β* ≤ 1/√ε): an
   /// optimum at one of them is the formulation's limit, not the plant's supremum.
@@ -119,8 +122,11 @@ struct Result {
 };
 
 /// Runs the pipeline. Throws std::invalid_argument for bad settings, a model that lacks what the
-/// condition needs (structured without H/E, dmvt without Jacobian vertices, a β bound without a
-/// domain) or an unknown backend — before any solve; solver trouble is an outcome.
+/// condition needs (structured without H/E, dmvt without Jacobian vertices) or an unknown backend
+/// — before any solve — and for a number of the model file the β search contradicts
+/// (beta_required, mismatch.beta: the message has the witness) or an H that Δ is not in; solver
+/// trouble is an outcome. A model without a domain or premises still runs: the guarantee says
+/// what is not known.
 Result run_design(const TSModel& model, const Settings& settings);
 
 /// The backend "auto" stands for under these design settings.

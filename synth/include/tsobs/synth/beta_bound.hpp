@@ -64,15 +64,24 @@ struct BetaBound {
   /// Attained ‖Δ‖/‖x − x̂‖ at (x, x_hat, u): a lower bound of β_req.
   double lower = std::numeric_limits<double>::quiet_NaN();
   Vec x, x_hat, u;
-  /// Certified upper bound of β_req (+∞ when none), and where it came from.
+  /// Certified upper bound of β_req (+∞ when none), and where it came from: tsobs's own (a closed
+  /// form the model computed, the sector bound of a plant file, the linear-premise bound), never
+  /// a number the model file gives.
   double upper = std::numeric_limits<double>::infinity();
   std::string upper_source;
+  /// The model file's own beta_required (Provenance::Given), and whether an attained ratio
+  /// exceeds it beyond rounding (then it is wrong, and the pipeline refuses the model).
+  std::optional<double> given_upper;
+  bool given_upper_contradicted = false;
 
   /// Structured ratio ‖φ‖/‖E e‖ (φ = H⁺Δ), when the model has a mismatch and it was asked for.
   std::optional<double> structured_lower;
   Vec structured_x, structured_x_hat;
-  /// model.beta_required_structured, when the model provides it.
+  /// model.beta_required_structured when tsobs computed it (the FJRM's closed form).
   std::optional<double> structured_upper;
+  /// The model file's mismatch.beta (Provenance::Given), and whether an attained ratio exceeds it.
+  std::optional<double> given_structured;
+  bool given_structured_contradicted = false;
   /// Largest ‖Δ − Hφ‖/‖Δ‖ over the structured search: ~1e-16 when Δ lies in range(H) as the
   /// mismatch claims; anything large means the model's H is wrong.
   double structured_residual = 0.0;
@@ -85,6 +94,13 @@ struct BetaBound {
 /// std::invalid_argument naming the field when the model has no domain, needs an input range
 /// it does not have, or cannot evaluate its memberships; settings.validate() is called.
 BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& settings = {});
+
+/// The certified bound of a plant file's sector model, SectorForm::beta_upper (sector_model.hpp,
+/// derived in sector_model.cpp; in model/ because verify re-proves designs on rebuilt models):
+///   β_req <= ‖ Σ_j G_j (|A^(j)| x̄ + |B^(j)| ū) ‖₂,   G_j = certified sup ‖∇z_j‖₂ over the domain,
+/// A(z) = A0 + Σ_j z_j A^(j); nullopt without a sector form, +∞ when a G_j is unbounded (or a
+/// B^(j) is not 0 and there is no input range).
+std::optional<double> sector_beta_upper(const TSModel& model);
 
 /// The certified bound for premises linear in the state (beta_bound.cpp):
 ///   β_req <= Σ_j 2‖c_j‖/(max_j − min_j) · max_i ‖ |A_i − Ā| x̄ + |B_i − B̄| ū ‖

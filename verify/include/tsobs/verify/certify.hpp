@@ -24,6 +24,10 @@ struct CertifySettings {
   std::uint64_t seed = 1;
   /// A margin must exceed this many times the proof bound to count as "beyond rounding".
   double margin_factor = 10.0;
+  /// The model is not the one the gains were designed for (`tsobs verify --against`, the
+  /// robustness check): its fingerprint may differ, and the gains file's β_req record — the
+  /// other model's — is not used; only the model's own certified bounds are.
+  bool other_model = false;
   void validate() const;
 };
 
@@ -48,6 +52,15 @@ struct Certificate {
   /// `nominal` with unmeasured premises, or β* < β_req; `guarantee` says why.
   bool covers_observer = false;
   std::string guarantee;
+  /// Numbers of the model the proof of the observer rests on that tsobs could neither prove nor
+  /// contradict (Provenance::Given in ts_model.hpp: a beta_required, mismatch.beta or
+  /// jacobian_vertices typed into the model file). With covers_observer and a non-empty list the
+  /// observer is "proved, assuming ..." — never plainly proved (observer_proved()).
+  std::vector<std::string> assumptions;
+  /// covers_observer without assumptions: the only state reported as "PROVED".
+  bool observer_proved() const { return covers_observer && assumptions.empty(); }
+  /// "PROVED", "proved, assuming <a>; <b>" or "NOT proved": the guarantee's headline.
+  std::string headline() const;
 };
 
 /// Certifies a gains file against a model. Throws GainsFileError when the gains file does not
