@@ -32,6 +32,38 @@ Instr numeric_const(const GiNaC::numeric& q) {
   return {Op::Const, 0, v, Interval(lo, hi)};
 }
 
+/// A key of `e` that does not depend on GiNaC's term order. GiNaC orders the operands of sums
+/// and products by hash values that include type addresses, which differ from run to run (ASLR):
+/// compiled in GiNaC's order, the same file would sum its terms in another order in another
+/// process, and the rules (hence the model fingerprint) would differ in the last bits.
+std::string order_key(const ex& e, const SymbolSpace::Impl& sp) {
+  std::ostringstream s;
+  if (GiNaC::is_exactly_a<GiNaC::numeric>(e)) {
+    s << "n" << e;
+  } else if (GiNaC::is_a<GiNaC::symbol>(e)) {
+    std::size_t i = 0;
+    while (i < sp.variables.size() && !e.is_equal(sp.variables[i])) ++i;
+    if (i < sp.variables.size()) {
+      s << "v" << i;
+    } else {
+      i = 0;
+      while (i < sp.parameters.size() && !e.is_equal(sp.parameters[i])) ++i;
+      if (i < sp.parameters.size()) s << "p" << i;
+      else s << "c" << GiNaC::ex_to<GiNaC::symbol>(e).get_name();
+    }
+  } else {
+    std::vector<std::string> keys;
+    for (std::size_t i = 0; i < e.nops(); ++i) keys.push_back(order_key(e.op(i), sp));
+    if (GiNaC::is_exactly_a<GiNaC::add>(e) || GiNaC::is_exactly_a<GiNaC::mul>(e)) std::sort(keys.begin(), keys.end());
+    s << (GiNaC::is_exactly_a<GiNaC::add>(e) ? "+" : GiNaC::is_exactly_a<GiNaC::mul>(e) ? "*" : GiNaC::is_exactly_a<GiNaC::power>(e) ? "^" : "f");
+    if (GiNaC::is_a<GiNaC::function>(e)) s << GiNaC::ex_to<GiNaC::function>(e).get_name();
+    s << "(";
+    for (const auto& k : keys) s << k << ",";
+    s << ")";
+  }
+  return s.str();
+}
+
 class Compiler {
  public:
   Compiler(const SymbolSpace::Impl& sp, const std::vector<double>& params) : sp_(sp), params_(params) {}
@@ -50,7 +82,11 @@ class Compiler {
       return;
     }
     if (GiNaC::is_exactly_a<GiNaC::add>(e) || GiNaC::is_exactly_a<GiNaC::mul>(e)) {
-      for (std::size_t i = 0; i < e.nops(); ++i) emit(e.op(i), depth + 1);
+      // Operands in an order of their own (order_key), the same in every run.
+      std::vector<std::pair<std::string, ex>> ops;
+      for (std::size_t i = 0; i < e.nops(); ++i) ops.push_back({order_key(e.op(i), sp_), e.op(i)});
+      std::stable_sort(ops.begin(), ops.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      for (const auto& [k, op] : ops) emit(op, depth + 1);
       const int n = static_cast<int>(e.nops());
       code_.push_back({GiNaC::is_exactly_a<GiNaC::add>(e) ? Op::Add : Op::Mul, n, 0.0, {}});
       stack_ -= n - 1;
