@@ -147,6 +147,10 @@ inline Box named_box(const json& obj, const std::string& field, const std::vecto
   return b;
 }
 
+/// C (p × n numbers, at least one row) and the output names (`outputs`, one per row of C, or
+/// y1 … yp). Defined in model_file.cpp.
+Mat read_output_matrix(const json& j, int n, std::vector<std::string>& outputs);
+
 /// The optional fields every model file form with its own matrices shares (the general model and
 /// the plant file): input_range, mismatch (H, E, beta), jacobian_vertices, beta_required. The
 /// numbers are the user's: their provenance is Given (ts_model.hpp). Defined in model_file.cpp.

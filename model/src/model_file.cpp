@@ -69,6 +69,19 @@ std::size_t first_invalid_utf8(const std::string& s) {
 
 // ---- fields both the general model and the plant file have ---------------------------------
 
+Mat fields::read_output_matrix(const json& j, int n, std::vector<std::string>& outputs) {
+  Mat C = matrix_from_json(require(j, "", "C"), "C", -1, n);
+  if (C.rows() == 0) fail("C", "no rows (the observer needs at least one output)");
+  if (j.contains("outputs")) {
+    outputs = get_names(j["outputs"], "outputs", false, "outputs");
+    if (static_cast<Eigen::Index>(outputs.size()) != C.rows())
+      fail("outputs", std::to_string(outputs.size()) + " names, but C has " + std::to_string(C.rows()) + " rows");
+  } else {
+    for (Eigen::Index r = 0; r < C.rows(); ++r) outputs.push_back(std::string("y").append(std::to_string(r + 1)));
+  }
+  return C;
+}
+
 void fields::read_shared_fields(const json& j, TSModel& m) {
   const int n = m.n();
   const int nu = m.m();
@@ -150,15 +163,7 @@ TSModel general_from_json(const json& j) {
       m.B.push_back(matrix_from_json(require(rules[i], f, "B"), join(f, "B"), n, nu));
   }
 
-  m.C = matrix_from_json(require(j, "", "C"), "C", -1, n);
-  if (m.C.rows() == 0) fail("C", "no rows (the observer needs at least one output)");
-  if (j.contains("outputs")) {
-    m.outputs = get_names(j["outputs"], "outputs", false, "outputs");
-    if (static_cast<Eigen::Index>(m.outputs.size()) != m.C.rows())
-      fail("outputs", std::to_string(m.outputs.size()) + " names, but C has " + std::to_string(m.C.rows()) + " rows");
-  } else {
-    for (Eigen::Index r = 0; r < m.C.rows(); ++r) m.outputs.push_back(std::string("y").append(std::to_string(r + 1)));
-  }
+  m.C = read_output_matrix(j, n, m.outputs);
 
   if (j.contains("premises")) {
     const json& ps = require_array(j["premises"], "premises");

@@ -81,15 +81,7 @@ TSModel plant_file_from_json(const json& j) {
     p.B.assign(static_cast<std::size_t>(n), {});
   else
     fail("B", "missing (the plant has " + std::to_string(m) + " input(s))");
-  p.C = matrix_from_json(require(j, "", "C"), "C", -1, n);
-  if (p.C.rows() == 0) fail("C", "no rows (the observer needs at least one output)");
-  if (j.contains("outputs")) {
-    p.outputs = get_names(j["outputs"], "outputs", false, "outputs");
-    if (static_cast<Eigen::Index>(p.outputs.size()) != p.C.rows())
-      fail("outputs", std::to_string(p.outputs.size()) + " names, but C has " + std::to_string(p.C.rows()) + " rows");
-  } else {
-    for (Eigen::Index r = 0; r < p.C.rows(); ++r) p.outputs.push_back("y" + std::to_string(r + 1));
-  }
+  p.C = read_output_matrix(j, n, p.outputs);
   if (!j.contains("domain"))
     fail("domain", "missing: the sector construction bounds every premise over the domain box (give every state a range)");
   p.domain = named_box(require_object(j["domain"], "domain"), "domain", p.states, "state", " (give every state a range)");

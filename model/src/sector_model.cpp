@@ -495,11 +495,13 @@ class Builder {
         } else {
           varying.push_back({k * n_ + l, rr.certified});
           report_.jacobian_entries.push_back({at, rr.certified});
+          if (static_cast<int>(varying.size()) > s_.max_jacobian_entries) {  // no need to bound the rest
+            note = "more than " + std::to_string(s_.max_jacobian_entries) + " Jacobian entries vary on the domain: over 2^" +
+                   std::to_string(s_.max_jacobian_entries) + " vertices (max_jacobian_entries)";
+            break;
+          }
         }
       }
-    if (note.empty() && static_cast<int>(varying.size()) > s_.max_jacobian_entries)
-      note = std::to_string(varying.size()) + " Jacobian entries vary on the domain: 2^" + std::to_string(varying.size()) +
-             " vertices, more than 2^" + std::to_string(s_.max_jacobian_entries) + " (max_jacobian_entries)";
     if (!note.empty()) {
       report_.jacobian_note = note;
       return;
