@@ -60,7 +60,7 @@ TEST_CASE("interval enclosures contain the point values", "[unit][interval]") {
       return r.lo <= v + slack && v - slack <= r.hi;
     };
     for (int k = 0; k < 5; ++k) {
-      const double x = a + (b - a) * (k / 4.0);
+      const double x = std::min(b, a + (b - a) * (k / 4.0));  // the sum may round past b
       REQUIRE(holds(sin(X), std::sin(x)));
       REQUIRE(holds(cos(X), std::cos(x)));
       REQUIRE(holds(exp(X), std::exp(x)));
