@@ -63,7 +63,7 @@ void report_robustness(std::ostream& rep, nlohmann::json& j, const TSModel& mode
       << "values in between are not each proved; " << rb.proofs << " proofs, " << fmt(rb.time_s, 3) << " s):\n";
   j["robustness"] = nlohmann::json::array();
   for (const auto& p : rb.parameters) {
-    auto end = [](double v, bool at_limit) { return (at_limit ? ">= " : "") + fmt(100.0 * v, 4) + " %"; };
+    auto end = [](double v, bool at_limit) { return fmt(100.0 * v, 4) + " %" + (at_limit ? " (the search's limit)" : ""); };
     rep << "  " << p.name << " = " << fmt(p.value) << ": proved from -" << end(p.down, p.down_at_limit) << " to +"
         << end(p.up, p.up_at_limit) << "\n";
     if (!p.down_reason.empty()) rep << "      below: " << p.down_reason << "\n";
