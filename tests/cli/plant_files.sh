@@ -16,6 +16,9 @@ txt=$("$TSOBS" analyze "$EX/vanderpol.json")
 check "vanderpol text: x2 not measured" grep -q "x2 (not measured)" <<<"$txt"
 check "vanderpol text: 4 rules" grep -q "4 rules = 2^2" <<<"$txt"
 check "fjrm-plant: 16 rules" [ "$("$TSOBS" analyze "$EX/fjrm-plant.json" --json | jq .rules)" = 16 ]
+# The FJRM plant file with the paper's sensor y = x4: the common angle offset is certified
+# unobservable, as for the built-in model.
+expect_exit 1 "Verdict: INFEASIBLE" -- "$TSOBS" design "$EX/fjrm-plant.json" -c dmvt
 
 # dmvt on the certified Jacobian box proves the pendulum's observer; the gains verify alone.
 expect_exit 0 "Observer guarantee: PROVED" -- "$TSOBS" design "$EX/pendulum.json" -c dmvt --alpha 2 --output "$TMP/p.gains.json"
