@@ -419,7 +419,17 @@ json canonical_model_json(const TSModel& m) {
   }
   // A plant file's nonlinearity is in its expressions: their texts, the parameters and the
   // declared premises (sector_model.cpp).
-  if (m.sector) plant = {{"type", "plant_file"}, {"content", json::parse(m.sector->canonical)}};
+  if (m.sector) {
+    plant = {{"type", "plant_file"}, {"content", json::parse(m.sector->canonical)}};
+    // What tsobs computed from those expressions (the rules, the certified premise ranges and
+    // Jacobian box) is left out: it follows from the content, and its last bits may differ from
+    // run to run (GiNaC orders terms by hashes of type addresses, and the enclosures follow the
+    // evaluation order), which would make the same file two models. The numbers the file gives
+    // stay in.
+    c["rules"] = nullptr;
+    c["premises"] = nullptr;
+    if (m.jacobian_vertices_from == Provenance::Computed) c["jacobian_vertices"] = nullptr;
+  }
   c["plant"] = plant;
   return c;
 }
