@@ -20,6 +20,8 @@ cmake --build "$BUILD_DIR" --target fuzz_model_file fuzz_gains_file -j"${TSOBS_J
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
+# CLN's one static allocation that is never freed (tests/lsan.supp).
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$SRC/tests/lsan.supp}
 status=0
 for t in model gains; do
   exe=$BUILD_DIR/tests/fuzz/fuzz_${t}_file

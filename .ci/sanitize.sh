@@ -22,5 +22,7 @@ TSOBS_BUILD_DIR=$BUILD_DIR bash .ci/build.sh -DCMAKE_BUILD_TYPE=RelWithDebInfo -
 # Leak detection on, the first error aborts; an ASAN_OPTIONS / UBSAN_OPTIONS of the caller wins.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
+# CLN's one static allocation that is never freed (tests/lsan.supp).
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp}
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" --timeout 1800
 echo "sanitize.sh: $(( $(date +%s) - start )) s in all"

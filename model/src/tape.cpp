@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <sstream>
 
@@ -39,7 +40,14 @@ Instr numeric_const(const GiNaC::numeric& q) {
 std::string order_key(const ex& e, const SymbolSpace::Impl& sp) {
   std::ostringstream s;
   if (GiNaC::is_exactly_a<GiNaC::numeric>(e)) {
-    s << "n" << e;
+    // Not GiNaC's printer: CLN's number printing leaks a few bytes per call (LeakSanitizer in the
+    // model-file fuzzer). The numbers here are small exact rationals, or else a double will do.
+    const auto& q = GiNaC::ex_to<GiNaC::numeric>(e);
+    const GiNaC::numeric lim(std::int64_t{1} << 40);
+    if (q.is_rational() && GiNaC::abs(q.numer()) < lim && GiNaC::abs(q.denom()) < lim)
+      s << "n" << q.numer().to_long() << "/" << q.denom().to_long();
+    else
+      s << "d" << std::hexfloat << q.to_double();
   } else if (GiNaC::is_a<GiNaC::symbol>(e)) {
     std::size_t i = 0;
     while (i < sp.variables.size() && !e.is_equal(sp.variables[i])) ++i;
