@@ -1,4 +1,4 @@
-// The ipopt backend (DESIGN.md §4): the Cholesky-slack NLP.
+// The ipopt backend (docs/design.md §4): the Cholesky-slack NLP.
 //
 // Every block M_k(x) ⪯ −ε I becomes, with a lower-triangular L_k of free variables,
 //
@@ -60,7 +60,7 @@ constexpr int kMaxAttempts = 3;
 // parameters, adaptive stopped at a non-optimal point four times and took up to 1107
 // iterations where monotone took 131; monotone was off once (caught by the multiplier check).
 // With the μ decrease below and the check, monotone matches the references to <= 1.5e-6 on
-// all 58 feasible problems, in <= 129 iterations. DESIGN.md §4 reports the opposite for a
+// all 58 feasible problems, in <= 129 iterations. docs/design.md §4 reports the opposite for a
 // formulation without the L_jj bounds, where μ has nothing to act on. Hence IpoptOptions'
 // default Monotone.
 const char* mu_strategy_name(IpoptOptions::MuStrategy m) {

@@ -1,4 +1,4 @@
-// The NLopt backend (DESIGN.md §4 "nlopt"): a formulation different from Ipopt's Cholesky slack,
+// The NLopt backend (docs/design.md §4 "nlopt"): a formulation different from Ipopt's Cholesky slack,
 // kept as a cross-check. Each block becomes one scalar inequality on its largest eigenvalue,
 //
 //   minimise cᵀx   subject to   g_k(x) = λ_max(M_k(x)) + ε <= 0   (k = 1 … K),   lo <= x <= hi,
@@ -13,7 +13,7 @@
 // element of the subdifferential. LMI optima usually sit exactly there (a block is active in
 // several directions at once), and that is the weakness of this formulation: NLopt's methods
 // assume smooth constraints. Plain SLSQP approaches such an optimum from the infeasible side and
-// stalls short of it; MMA and CCSAQ keep their iterates feasible and stall above it (DESIGN.md
+// stalls short of it; MMA and CCSAQ keep their iterates feasible and stall above it (docs/design.md
 // §4). Measured with the plain formulation (lipschitz min γ, SDP optimum by CSDP): SLSQP stopped
 // 0.23 % / 1.3 % / 1.6 % above the optimum on the FJRM (2, 16 rules) and a random 16-rule model.
 // It is accepted — the backend is a cross-check, not the fast path — and mitigated:

@@ -1,4 +1,4 @@
-// Unit tests of the barrier backend (synth/src/barrier_backend.cpp, DESIGN.md §4), for both its
+// Unit tests of the barrier backend (synth/src/barrier/, docs/design.md §4), for both its
 // algorithms (primal log-barrier, primal–dual): problems with a closed-form optimum, phase-1
 // infeasibility, unboundedness, limits, bad input, the barrier Hessian against finite
 // differences of the gradient (and against the dense formula), agreement with SDPA on an
