@@ -7,6 +7,7 @@
 #include "tsobs/synth/certificates.hpp"
 
 #include <chrono>
+#include <future>
 #include <cmath>
 #include <stdexcept>
 
@@ -84,11 +85,22 @@ std::string why_no_search(const TSModel& m) {
   return "";
 }
 
+/// What step 2 adds to the result (kept apart so that it can run beside the solve).
+struct BetaPart {
+  std::optional<synth::BetaBound> beta_bound;
+  double beta_required = std::numeric_limits<double>::quiet_NaN();
+  double beta_required_lower = std::numeric_limits<double>::quiet_NaN();
+  std::string beta_note;
+  double time_s = 0.0;
+};
+
 /// Step 2: the β the domain requires (Eq 35), on the original model: β_req is a property of the
 /// plant in its own coordinates. Only tsobs's own certified bounds are recorded as "certified";
 /// a number the model file gives is checked against the search's attained ratio — refused with
 /// the witness when exceeded, otherwise left to verify as a named assumption.
-void beta_required(const TSModel& model, const Settings& s, double time_left, Result& res) {
+BetaPart beta_required(const TSModel& model, const Settings& s, double time_left) {
+  const auto t0 = Clock::now();
+  BetaPart res;
   const bool structured = s.design.condition == Condition::Structured;
   const std::optional<double>& known = structured ? model.beta_required_structured : model.beta_required_upper;
   const Provenance from = structured ? model.beta_required_structured_from : model.beta_required_upper_from;
@@ -96,7 +108,7 @@ void beta_required(const TSModel& model, const Settings& s, double time_left, Re
   if (!s.compute_beta_required || !no_search.empty()) {
     if (known && from == Provenance::Computed) res.beta_required = *known;
     if (s.compute_beta_required) res.beta_note = "no global search of the required beta: " + no_search;
-    return;
+    return res;
   }
   synth::BetaBoundSettings bs = s.beta;
   bs.structured = structured;
@@ -129,6 +141,8 @@ void beta_required(const TSModel& model, const Settings& s, double time_left, Re
     if (std::isfinite(bb.upper)) res.beta_required = bb.upper;
     res.beta_required_lower = bb.lower;
   }
+  res.time_s = since(t0);
+  return res;
 }
 
 /// The run's dual certificate candidate for `purpose`, made provable (provable_psd on each
@@ -335,11 +349,29 @@ Result run_design(const TSModel& model, const Settings& settings) {
     return res;
   }
 
+  // Step 2 beside step 3: the β search reads only the model, the solve only its rule matrices, and
+  // neither needs the other's result, so the search runs on a second thread while the solve runs
+  // (the user's wall time is the longer of the two, not their sum). Not beside nlopt, whose
+  // random-number state the search would share (nlopt::srand). The results do not depend on
+  // the thread: the search is seeded and its stopping rules count evaluations.
+  std::future<BetaPart> beta_job;
+  auto take_beta = [&] {
+    if (!beta_job.valid()) return;
+    BetaPart b = beta_job.get();  // rethrows a refused model number (the witness is in the message)
+    res.beta_bound = std::move(b.beta_bound);
+    res.beta_required = b.beta_required;
+    res.beta_required_lower = b.beta_required_lower;
+    res.beta_note = std::move(b.beta_note);
+    res.timings.beta_s = b.time_s;
+  };
   if (condition_info(settings.design.condition).has_beta) {
-    t = Clock::now();
-    beta_required(model, settings, settings.solver.time_limit_s - since(t0), res);
-    res.timings.beta_s = since(t);
+    const double left = settings.solver.time_limit_s - since(t0);
+    const bool beside = res.backend != "nlopt";
+    beta_job = std::async(beside ? std::launch::async : std::launch::deferred,
+                          [&model, &settings, left] { return beta_required(model, settings, left); });
+    if (!beside) take_beta();
   }
+  // If the solve throws, the search is still joined (a std::async future's destructor waits).
 
   const double remaining = settings.solver.time_limit_s - since(t0);
   if (remaining > 0.0) {
@@ -355,6 +387,7 @@ Result run_design(const TSModel& model, const Settings& settings) {
     res.run.result.message = "the time limit was used up before the solve (by the beta search)";
     res.run.result.raw_status_name = "not run";
   }
+  take_beta();
   const synth::SolveStatus status = res.run.result.status;
   // Finished: the backend decided (an optimum, a feasible point it could not improve, or
   // infeasibility); anything else is a stopped run, never a design.

@@ -29,6 +29,7 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
   verify::CertifySettings cs = certify;
   cs.other_model = true;
   cs.random_combinations = 0;  // information only, not part of the verdict
+  cs.seek_infeasibility = false;  // only "proved or not" is asked
   {
     verify::CertifySettings own = certify;
     own.random_combinations = 0;

@@ -232,46 +232,65 @@ void run_nlopt(nlopt::opt& o, std::vector<double>& y) {
   }
 }
 
-/// Global search, then local polish, within max_evaluations and time_s.
-void search(RatioSearch& s, const BetaBoundSettings& st, double time_s) {
-  const auto t0 = Clock::now();
+/// One global search of at most `evals` evaluations from the box's centre.
+void global_stage(RatioSearch& s, nlopt::algorithm algo, int evals, double time_s, double stop) {
   const auto D = static_cast<unsigned>(s.dims());
+  nlopt::opt g(algo, D);
+  g.set_lower_bounds(s.lower_bounds());
+  g.set_upper_bounds(s.upper_bounds());
+  g.set_max_objective(nlopt_ratio, &s);
+  g.set_maxeval(std::max(1, evals));
+  g.set_maxtime(std::max(1e-3, time_s));
+  if (std::isfinite(stop)) g.set_stopval(stop);
+  if (algo == nlopt::G_MLSL_LDS) {
+    nlopt::opt local(nlopt::LD_LBFGS, D);
+    local.set_xtol_rel(1e-8);
+    local.set_maxeval(100);
+    g.set_local_optimizer(local);
+  }
+  std::vector<double> y(D);
+  for (unsigned j = 0; j < D; ++j) y[j] = 0.5 * (s.lower_bounds()[j] + s.upper_bounds()[j]);
+  run_nlopt(g, y);
+}
+
+/// A local derivative-free polish (LN_BOBYQA) from the best point so far, at most `evals`.
+void polish_stage(RatioSearch& s, long evals, double time_s, double stop) {
+  const auto D = static_cast<unsigned>(s.dims());
+  if (evals <= 2 * static_cast<long>(D) + 2 || !(time_s > 0.0) || s.best_y().empty() || s.best() >= stop) return;
+  nlopt::opt p(nlopt::LN_BOBYQA, D);
+  p.set_lower_bounds(s.lower_bounds());
+  p.set_upper_bounds(s.upper_bounds());
+  p.set_max_objective(nlopt_ratio, &s);
+  p.set_maxeval(static_cast<int>(std::min<long>(evals, std::numeric_limits<int>::max())));
+  p.set_maxtime(time_s);
+  p.set_xtol_rel(1e-12);
+  if (std::isfinite(stop)) p.set_stopval(stop);
+  // Initial trust region: 5 % of each range, enough to reach a nearby boundary quickly.
+  std::vector<double> step(D);
+  for (unsigned j = 0; j < D; ++j) step[j] = 0.05 * (s.upper_bounds()[j] - s.lower_bounds()[j]);
+  p.set_initial_step(step);
+  std::vector<double> y = s.best_y();
+  run_nlopt(p, y);
+}
+
+/// Global search, then local polish, within max_evaluations and time_s; every stage stops as soon
+/// as a ratio >= stop is attained. With a finite stop, a short scouting round comes first (a
+/// tenth of the global budget, then a polish): the supremum often lies where the polish reaches
+/// it long before the global search does. If the round does not reach `stop`, the full search
+/// follows as without it (the round's evaluations are counted against the budget).
+void search(RatioSearch& s, const BetaBoundSettings& st, double time_s, double stop) {
+  const auto t0 = Clock::now();
   const nlopt::algorithm algo = parse_search(st.algorithm);
   const int global_evals = std::max(1, static_cast<int>(std::lround((1.0 - st.polish_fraction) * st.max_evaluations)));
-  {
-    nlopt::opt g(algo, D);
-    g.set_lower_bounds(s.lower_bounds());
-    g.set_upper_bounds(s.upper_bounds());
-    g.set_max_objective(nlopt_ratio, &s);
-    g.set_maxeval(global_evals);
-    g.set_maxtime(std::max(1e-3, time_s * (1.0 - st.polish_fraction)));
-    if (algo == nlopt::G_MLSL_LDS) {
-      nlopt::opt local(nlopt::LD_LBFGS, D);
-      local.set_xtol_rel(1e-8);
-      local.set_maxeval(100);
-      g.set_local_optimizer(local);
-    }
-    std::vector<double> y(D);
-    for (unsigned j = 0; j < D; ++j) y[j] = 0.5 * (s.lower_bounds()[j] + s.upper_bounds()[j]);
-    run_nlopt(g, y);
+  const long polish_evals = st.max_evaluations - global_evals;
+  if (std::isfinite(stop) && global_evals >= 1000) {
+    global_stage(s, algo, global_evals / 10, time_s * 0.1, stop);
+    polish_stage(s, polish_evals / 4, time_s * 0.1 - seconds_since(t0), stop);
+    if (s.best() >= stop) return;
   }
-  const long left = st.max_evaluations - s.evaluations();
-  const double time_left = time_s - seconds_since(t0);
-  if (left > 2 * static_cast<long>(D) + 2 && time_left > 0.0 && !s.best_y().empty()) {
-    nlopt::opt p(nlopt::LN_BOBYQA, D);
-    p.set_lower_bounds(s.lower_bounds());
-    p.set_upper_bounds(s.upper_bounds());
-    p.set_max_objective(nlopt_ratio, &s);
-    p.set_maxeval(static_cast<int>(left));
-    p.set_maxtime(time_left);
-    p.set_xtol_rel(1e-12);
-    // Initial trust region: 5 % of each range, enough to reach a nearby boundary quickly.
-    std::vector<double> step(D);
-    for (unsigned j = 0; j < D; ++j) step[j] = 0.05 * (s.upper_bounds()[j] - s.lower_bounds()[j]);
-    p.set_initial_step(step);
-    std::vector<double> y = s.best_y();
-    run_nlopt(p, y);
-  }
+  global_stage(s, algo, static_cast<int>(std::max<long>(1, st.max_evaluations - polish_evals - s.evaluations())),
+               std::max(1e-3, time_s * (1.0 - st.polish_fraction) - seconds_since(t0)), stop);
+  polish_stage(s, st.max_evaluations - s.evaluations(), time_s - seconds_since(t0), stop);
 }
 
 }  // namespace
@@ -293,6 +312,8 @@ void BetaBoundSettings::validate() const {
     throw std::invalid_argument("beta bound setting 'time_limit_s' must be positive and finite, got " + fmt(time_limit_s));
   if (!(polish_fraction >= 0.0 && polish_fraction < 1.0))
     throw std::invalid_argument("beta bound setting 'polish_fraction' must be in [0, 1), got " + fmt(polish_fraction));
+  if (!(tight_relative >= 0.0 && tight_relative < 1.0))
+    throw std::invalid_argument("beta bound setting 'tight_relative' must be in [0, 1), got " + fmt(tight_relative));
   if (!(min_step > 0.0 && min_step < 1.0))
     throw std::invalid_argument("beta bound setting 'min_step' must be in (0, 1), got " + fmt(min_step));
   parse_search(algorithm);
@@ -383,14 +404,6 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
   const bool structured = settings.structured && model.mismatch && model.mismatch->H.cols() > 0;
   const double time_per_search = settings.time_limit_s / (structured ? 2.0 : 1.0);
 
-  RatioSearch s(model, Ratio::Delta, settings.min_step);
-  search(s, settings, time_per_search);
-  out.evaluations = s.evaluations();
-  out.lower = s.best();
-  out.x = s.best_x();
-  out.x_hat = s.best_x_hat();
-  out.u = s.best_u();
-
   if (model.beta_required_upper && model.beta_required_upper_from == Provenance::Given) out.given_upper = model.beta_required_upper;
   if (model.beta_required_upper && model.beta_required_upper_from == Provenance::Computed) {
     out.upper = *model.beta_required_upper;
@@ -406,20 +419,35 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
     out.upper_source = "none (premises not linear and no closed form in the model)";
   }
 
-  if (structured) {
-    RatioSearch ss(model, Ratio::Structured, settings.min_step);
-    search(ss, settings, std::max(1e-3, settings.time_limit_s - seconds_since(t0)));
-    out.evaluations += ss.evaluations();
-    out.structured_lower = ss.best();
-    out.structured_x = ss.best_x();
-    out.structured_x_hat = ss.best_x_hat();
-    out.structured_residual = ss.residual();
-  }
+  // The guarantee compares β* with the certified bound only: once the search has come within
+  // tight_relative of it, further evaluations change only the printed estimate.
+  auto stop_at = [&](const std::optional<double>& up) {
+    return up && std::isfinite(*up) && *up > 0.0 && settings.tight_relative > 0.0 ? *up * (1.0 - settings.tight_relative)
+                                                                                  : std::numeric_limits<double>::infinity();
+  };
+  RatioSearch s(model, Ratio::Delta, settings.min_step);
+  search(s, settings, time_per_search, out.given_upper ? std::numeric_limits<double>::infinity() : stop_at(out.upper));
+  out.evaluations = s.evaluations();
+  out.lower = s.best();
+  out.x = s.best_x();
+  out.x_hat = s.best_x_hat();
+  out.u = s.best_u();
+
   if (model.beta_required_structured) {
     if (model.beta_required_structured_from == Provenance::Computed)
       out.structured_upper = model.beta_required_structured;
     else
       out.given_structured = model.beta_required_structured;
+  }
+  if (structured) {
+    RatioSearch ss(model, Ratio::Structured, settings.min_step);
+    search(ss, settings, std::max(1e-3, settings.time_limit_s - seconds_since(t0)),
+           out.given_structured ? std::numeric_limits<double>::infinity() : stop_at(out.structured_upper));
+    out.evaluations += ss.evaluations();
+    out.structured_lower = ss.best();
+    out.structured_x = ss.best_x();
+    out.structured_x_hat = ss.best_x_hat();
+    out.structured_residual = ss.residual();
   }
 
   // An attained ratio above a certified bound means the bound is wrong — beyond rounding. The

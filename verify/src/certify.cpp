@@ -467,11 +467,13 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
     ds.alpha = gains.alpha;
     std::string cert_note;
     DetectabilityReport rep;
-    try {
-      rep = info.on_jacobian_vertices ? analyze_detectability(sys, model.C, model.states, model.outputs, ds)
-                               : analyze_detectability(model, ds);
-    } catch (const std::exception& e) {
-      cert_note = "; the detectability analysis failed (" + std::string(e.what()) + "), so no certificate was sought";
+    if (settings.seek_infeasibility) {
+      try {
+        rep = info.on_jacobian_vertices ? analyze_detectability(sys, model.C, model.states, model.outputs, ds)
+                                        : analyze_detectability(model, ds);
+      } catch (const std::exception& e) {
+        cert_note = "; the detectability analysis failed (" + std::string(e.what()) + "), so no certificate was sought";
+      }
     }
     if (rep.certificate) {
       const CertificateCheck chk = check_infeasibility_certificate(sys, model.C, *rep.certificate);

@@ -43,6 +43,11 @@ struct BetaBoundSettings {
   /// 0/0 at x = x̂; for the FJRM its supremum is approached as x̂ → x, so the step is searched
   /// on a log scale down to this (the ratio's relative change over it is O(min_step)).
   double min_step = 1e-6;
+  /// The search stops once its attained ratio is within this relative distance below the
+  /// certified upper bound, in [0, 1): the guarantee compares β* with the certified bound only,
+  /// so more evaluations would change only the printed lower estimate (0: spend them all). Not
+  /// applied when the model file gives its own bound, which the search must try to contradict.
+  double tight_relative = 1e-3;
   /// Also estimate the structured ratio ‖φ‖/‖E e‖ when the model has a mismatch (H, E).
   bool structured = true;
   /// Throws std::invalid_argument naming the field (non-positive, NaN, out of range, unknown).

@@ -28,6 +28,10 @@ struct CertifySettings {
   /// robustness check): its fingerprint may differ, and the gains file's β_req record — the
   /// other model's — is not used; only the model's own certified bounds are.
   bool other_model = false;
+  /// When the design is not verified, look for a certificate of infeasibility (the detectability
+  /// obstruction). A caller that only asks "proved or not" (the robustness search) sets this
+  /// false: the verdict is then "inconclusive" where it could have been "infeasible".
+  bool seek_infeasibility = true;
   void validate() const;
 };
 
