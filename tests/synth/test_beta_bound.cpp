@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 using namespace tsobs;
@@ -62,10 +63,23 @@ class SquarePremisePlant final : public Plant {
   TSModel m_;  // copy without plant: its ts_rhs uses coeffs, not this premise (f is unused here)
 };
 
+/// The search with its whole budget: these tests measure how close it gets to the supremum, so
+/// the default stop within tight_relative = 1e-3 of the certified bound is turned off.
+BetaBoundSettings exhaustive() {
+  BetaBoundSettings s;
+  s.tight_relative = 0.0;
+  return s;
+}
+
 }  // namespace
 
 TEST_CASE("beta bound: defaults are valid and the result starts as not run", "[unit][beta]") {
   CHECK_NOTHROW(BetaBoundSettings{}.validate());
+  for (double bad : {-1e-3, 1.0, std::numeric_limits<double>::quiet_NaN()}) {
+    BetaBoundSettings s;
+    s.tight_relative = bad;
+    CHECK_THROWS_WITH(s.validate(), Catch::Contains("tight_relative"));
+  }
   BetaBound b;
   CHECK(b.status == BetaBoundStatus::NotRun);
   CHECK(std::string(to_string(b.status)) == "not_run");
@@ -79,7 +93,7 @@ TEST_CASE("beta bound: two-rule linear premise, analytic supremum", "[unit][beta
   REQUIRE(ub);
   CHECK_THAT(*ub, WithinRel(sup, 1e-14));
 
-  const BetaBound b = compute_beta_bound(m);
+  const BetaBound b = compute_beta_bound(m, exhaustive());
   INFO(b.message);
   CHECK(b.status == BetaBoundStatus::Ok);
   CHECK_THAT(b.upper, WithinRel(sup, 1e-14));
@@ -94,6 +108,24 @@ TEST_CASE("beta bound: two-rule linear premise, analytic supremum", "[unit][beta
   CHECK(std::abs(std::abs(b.x(0)) - 1.0) < 1e-3);  // the maximiser is a corner ±(1, 1)
   CHECK(b.evaluations > 0);
   CHECK_FALSE(b.structured_lower);  // no mismatch in this model
+}
+
+TEST_CASE("beta bound: the default search stops within tight_relative of the certified bound", "[unit][beta]") {
+  const TSModel m = two_rule_model();
+  const BetaBound full = compute_beta_bound(m, exhaustive());
+  const BetaBound quick = compute_beta_bound(m);
+  INFO(quick.message);
+  CHECK(quick.status == BetaBoundStatus::Ok);
+  CHECK(quick.upper == full.upper);  // the certified bound does not depend on the search
+  // Stopped as soon as a ratio >= upper·(1 − 1e-3) was attained: never below that, never above
+  // the certified bound (beyond the slack of compute_beta_bound's own check), fewer evaluations.
+  CHECK(quick.lower >= quick.upper * (1.0 - BetaBoundSettings{}.tight_relative));
+  CHECK(quick.lower <= quick.upper * (1.0 + 1e-9));
+  CHECK(quick.evaluations < full.evaluations);
+  // Seeded and counted by evaluations: the same settings give the same point.
+  const BetaBound again = compute_beta_bound(m);
+  CHECK(again.lower == quick.lower);
+  CHECK(again.evaluations == quick.evaluations);
 }
 
 TEST_CASE("beta bound: rule-dependent B searches the input", "[unit][beta]") {
@@ -111,7 +143,7 @@ TEST_CASE("beta bound: rule-dependent B searches the input", "[unit][beta]") {
     ur.hi = Vec::Constant(1, 1.0);
     m.input_range = ur;
     const double sup = 1.5 * 2.0 / 2.0;
-    const BetaBound b = compute_beta_bound(m);
+    const BetaBound b = compute_beta_bound(m, exhaustive());
     INFO(b.message);
     CHECK(b.status == BetaBoundStatus::Ok);
     CHECK_THAT(b.upper, WithinRel(sup, 1e-14));
