@@ -53,6 +53,7 @@ struct DesignCommand {
   std::string formulation = "full";
   std::string scale_states = "none";
   bool robustness = true;
+  int threads = 0;
 };
 
 /// How far each physical parameter can move with the design still proved (robustness.hpp).
@@ -125,6 +126,7 @@ pipeline::Settings to_pipeline_settings(const DesignCommand& o) {
   s.solver.time_limit_s = o.time_limit;
   s.solver.tolerance = o.tolerance;
   s.solver.verbose = o.verbose;
+  s.solver.barrier.threads = o.threads;
   // --algorithm names an algorithm of the backend that will run (auto resolved first).
   synth::set_algorithm(s.solver, pipeline::resolve_backend(o.backend, s.design), o.algorithm);
   s.beta.seed = static_cast<unsigned>(o.seed);
@@ -437,6 +439,10 @@ Runner add_design(CLI::App& app) {
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
+  app.add_option("--threads", o->threads,
+                 "Threads of the barrier's per-rule work (0: every core, the default; the result is bit-identical "
+                 "for every count)")
+      ->check(integer_at_least("the number of threads", 0));
   app.add_flag("!--no-robustness", o->robustness,
                "Skip the robustness report (how far each physical parameter of a plant file or the FJRM can move with "
                "the design still proved)");

@@ -98,6 +98,7 @@ void BarrierOptions::validate() const {
   require(border_density > 0.0 && border_density <= 1.0, "BarrierOptions::border_density", "in (0, 1]", border_density);
   require(border_max >= 0, "BarrierOptions::border_max", ">= 0", border_max);
   require(refinement_steps >= 0, "BarrierOptions::refinement_steps", ">= 0", refinement_steps);
+  require(threads >= 0 && threads <= 4096, "BarrierOptions::threads", "in [0, 4096] (0: every core)", threads);
 }
 
 void IpoptOptions::validate() const {

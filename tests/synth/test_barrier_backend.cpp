@@ -847,3 +847,45 @@ TEST_CASE("barrier: lipschitz family timing at r = 256, 1024", "[.][barrier-timi
   CHECK(r1024.gamma >= r256.gamma * (1.0 - kGapSlack * kTol));
   CHECK_THAT(r64p.gamma, WithinRel(solve_family(64, true).gamma, 2.0 * kGapSlack * kTol));
 }
+
+TEST_CASE("barrier: the iterates do not depend on the thread count", "[unit][barrier]") {
+  // BarrierOptions::threads: each block is formed by the same code in every thread, and the sums
+  // over blocks are taken in block order, so every bit of the result must agree — tolerance 0.
+  // 67 rules: the chunks of 8·threads blocks do not divide it, so the last chunk is partial; both
+  // algorithms, and a start through phase 1 (the zero start) as well as the default start.
+  const tsobs::TSModel m = random_ts_model(67, 7);
+  const DesignSettings ds = lipschitz_max_beta_settings(DesignSettings{}.bound_w);
+  const Formulation f = build_formulation(m, ds);
+  for (const std::string algorithm : {"primal-dual", "primal"}) {
+    for (bool default_x0 : {true, false}) {
+      SolveResult first;
+      for (int threads : {1, 2, 3}) {
+        SolverSettings s;
+        set_algorithm(s, "barrier", algorithm);
+        s.barrier.threads = threads;
+        if (default_x0) s.x0 = default_start(f, ds);
+        const SolveResult r = make_backend("barrier")->solve(f.problem, s);
+        INFO(algorithm << ", " << (default_x0 ? "default" : "zero") << " start, " << threads << " threads: " << r.message);
+        REQUIRE(r.status == SolveStatus::Optimal);
+        if (threads == 1) {
+          first = r;
+          continue;
+        }
+        CHECK(r.iterations == first.iterations);
+        CHECK(r.objective == first.objective);
+        REQUIRE(r.x.size() == first.x.size());
+        CHECK((r.x.array() == first.x.array()).all());
+        REQUIRE(r.dual.size() == first.dual.size());
+        for (std::size_t k = 0; k < r.dual.size(); ++k) CHECK((r.dual[k].array() == first.dual[k].array()).all());
+      }
+    }
+  }
+}
+
+TEST_CASE("barrier: the thread count is validated", "[unit][barrier]") {
+  for (int bad : {-1, 5000}) {
+    SolverSettings s;
+    s.barrier.threads = bad;
+    CHECK_THROWS_WITH(make_backend("barrier")->solve(hyperbola_problem(), s), Contains("BarrierOptions::threads"));
+  }
+}

@@ -74,6 +74,7 @@ struct BlockFactors {
   Mat C;              ///< corrector term dX_a dZ_a Z⁻¹ of the current iteration
   Mat T;              ///< scratch
   Mat C2;             ///< scratch of the Gram-form X dZ Z⁻¹
+  Vec tr;             ///< per variable of the block: tr(F_a C), the corrector's right-hand side
 };
 
 /// The per-block factors of an iteration: L⁻¹ for Z = L Lᵀ (from the block's factor), Z⁻¹ =

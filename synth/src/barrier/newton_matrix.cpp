@@ -1,5 +1,6 @@
 #include "newton_matrix.hpp"
 
+#include "parallel.hpp"
 #include "refinement.hpp"
 
 #include <algorithm>
@@ -42,8 +43,17 @@ NewtonMatrix::NewtonMatrix(const IProblem& ip, const BarrierOptions& opt)
   std::size_t scratch = 0;
   for (const IBlock& b : ip.blocks)
     scratch = std::max(scratch, static_cast<std::size_t>(b.size) * b.size * b.vars.size());
-  k_.g_buf.resize(scratch);
-  k_.gt_buf.resize(2 * scratch);  // gram_kernel keeps K and L⁻¹K side by side
+  threads_ = barrier_threads(opt.threads);
+  // 128 blocks per thread and chunk: few parallel regions per assembly (each waits for every
+  // thread to be scheduled, which on a busy machine costs a time slice), while the slots' output
+  // (v² + v doubles a block) stays a few MB.
+  if (threads_ > 1 && ip.blocks.size() >= kParallelBlocks) pool_ = std::make_unique<BlockPool>(threads_);
+  slots_.resize(pool_ ? static_cast<std::size_t>(128 * threads_) : 1);
+  scratch_.resize(pool_ ? static_cast<std::size_t>(threads_) : 1);
+  for (Scratch& w : scratch_) {
+    w.g_buf.resize(scratch);
+    w.gt_buf.resize(2 * scratch);  // gram_kernel keeps K and L⁻¹K side by side
+  }
   diag_pos_.resize(ip.nv);
   for (int j = 0; j < ip.nv; ++j) diag_pos_[j] = sys_.position(j, j);
 }
@@ -52,16 +62,22 @@ void NewtonMatrix::assemble_barrier(const PrimalIterate& pt, double t, Vec& g) {
   g = t * ip_.c;
   double* vals = sys_.values();
   std::fill(vals, vals + sys_.nnz(), 0.0);
-  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
-    const IBlock& b = ip_.blocks[k];
-    const int v = static_cast<int>(b.vars.size());
-    block_kernel(b, pt.block(k).llt, v);
-    for (int a = 0; a < v; ++a) g(b.vars[a]) += k_.tr(a);
-    const auto& hpos = hpos_[k];
-    std::size_t idx = 0;
-    for (int a = 0; a < v; ++a)
-      for (int q = 0; q <= a; ++q) vals[hpos[idx++]] += 0.5 * (k_.h(a, q) + k_.h(q, a));
-  }
+  parallel_blocks(
+      pool_.get(), ip_.blocks.size(), slots_.size(),
+      [&](std::size_t k, std::size_t s, int w) {
+        const IBlock& b = ip_.blocks[k];
+        block_kernel(b, pt.block(k).llt, static_cast<int>(b.vars.size()), scratch_[w], slots_[s]);
+      },
+      [&](std::size_t k, std::size_t s) {
+        const IBlock& b = ip_.blocks[k];
+        const Kernels& kern = slots_[s];
+        const int v = static_cast<int>(b.vars.size());
+        for (int a = 0; a < v; ++a) g(b.vars[a]) += kern.tr(a);
+        const auto& hpos = hpos_[k];
+        std::size_t idx = 0;
+        for (int a = 0; a < v; ++a)
+          for (int q = 0; q <= a; ++q) vals[hpos[idx++]] += 0.5 * (kern.h(a, q) + kern.h(q, a));
+      });
   for (int j = 0; j < ip_.nv; ++j) {
     double gj = 0.0, hj = 0.0;
     pt.bound_terms(j, gj, hj);
@@ -75,18 +91,24 @@ void NewtonMatrix::assemble_pd(const PrimalIterate& pt, const DualIterate& dual,
   p = Vec::Zero(ip_.nv);
   double* vals = sys_.values();
   std::fill(vals, vals + sys_.nnz(), 0.0);
-  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
-    const IBlock& b = ip_.blocks[k];
-    BlockFactors& f = factors[k];
-    const int v = static_cast<int>(b.vars.size());
-    prepare_factors(pt.block(k), dual.X[k], f, xllt_);
-    if (f.gram)
-      gram_kernel(b, v, f);
-    else
-      pd_kernel(b, v, dual.X[k], f.S);  // X lost definiteness to rounding: the product form
-    for (int a = 0; a < v; ++a) p(b.vars[a]) += k_.tr(a);
-    add_lower(k, v);
-  }
+  parallel_blocks(
+      pool_.get(), ip_.blocks.size(), slots_.size(),
+      [&](std::size_t k, std::size_t s, int w) {
+        const IBlock& b = ip_.blocks[k];
+        BlockFactors& f = factors[k];
+        const int v = static_cast<int>(b.vars.size());
+        prepare_factors(pt.block(k), dual.X[k], f, scratch_[w].xllt);
+        if (f.gram)
+          gram_kernel(b, v, f, scratch_[w], slots_[s]);
+        else
+          pd_kernel(b, v, dual.X[k], f.S, scratch_[w], slots_[s]);  // X lost definiteness to rounding: the product form
+      },
+      [&](std::size_t k, std::size_t s) {
+        const IBlock& b = ip_.blocks[k];
+        const int v = static_cast<int>(b.vars.size());
+        for (int a = 0; a < v; ++a) p(b.vars[a]) += slots_[s].tr(a);
+        add_lower(k, v, slots_[s]);
+      });
   const Vec& x = pt.x();
   for (int j = 0; j < ip_.nv; ++j) {
     if (std::isfinite(ip_.lower(j))) {
@@ -105,20 +127,22 @@ void NewtonMatrix::assemble_pd(const PrimalIterate& pt, const DualIterate& dual,
 void NewtonMatrix::assemble_dual_metric(const DualIterate& dual) {
   double* vals = sys_.values();
   std::fill(vals, vals + sys_.nnz(), 0.0);
-  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
-    const int v = static_cast<int>(ip_.blocks[k].vars.size());
-    pd_kernel(ip_.blocks[k], v, dual.X[k], dual.X[k]);
-    add_lower(k, v);
-  }
+  parallel_blocks(
+      pool_.get(), ip_.blocks.size(), slots_.size(),
+      [&](std::size_t k, std::size_t s, int w) {
+        pd_kernel(ip_.blocks[k], static_cast<int>(ip_.blocks[k].vars.size()), dual.X[k], dual.X[k], scratch_[w],
+                  slots_[s]);
+      },
+      [&](std::size_t k, std::size_t s) { add_lower(k, static_cast<int>(ip_.blocks[k].vars.size()), slots_[s]); });
   for (int j = 0; j < ip_.nv; ++j) vals[diag_pos_[j]] += dual.wl(j) * dual.wl(j) + dual.wu(j) * dual.wu(j);
 }
 
-void NewtonMatrix::add_lower(std::size_t k, int count) {
+void NewtonMatrix::add_lower(std::size_t k, int count, const Kernels& kern) {
   double* vals = sys_.values();
   const auto& hpos = hpos_[k];
   std::size_t idx = 0;
   for (int a = 0; a < count; ++a)
-    for (int q = 0; q <= a; ++q) vals[hpos[idx++]] += k_.h(a, q);
+    for (int q = 0; q <= a; ++q) vals[hpos[idx++]] += kern.h(a, q);
 }
 
 bool NewtonMatrix::factorize() {
@@ -177,32 +201,32 @@ Mat NewtonMatrix::dense() {
   return H;
 }
 
-void NewtonMatrix::block_kernel(const IBlock& b, const Eigen::LLT<Mat>& llt, int count) {
+void NewtonMatrix::block_kernel(const IBlock& b, const Eigen::LLT<Mat>& llt, int count, Scratch& w, Kernels& kern) {
   const int n = b.size;
-  k_.S.setIdentity(n, n);
-  llt.solveInPlace(k_.S);
-  Eigen::Map<Mat> G(k_.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
-  Eigen::Map<Mat> GT(k_.gt_buf.data(), static_cast<Eigen::Index>(n) * n, count);
-  k_.tr.resize(count);
+  w.S.setIdentity(n, n);
+  llt.solveInPlace(w.S);
+  Eigen::Map<Mat> G(w.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  Eigen::Map<Mat> GT(w.gt_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  kern.tr.resize(count);
   for (int i = 0; i < count; ++i) {
     // G_i = S F_i from F_i's entries: column c of F_i holds value at row r, and the mirror.
     Eigen::Map<Mat> Gi(G.col(i).data(), n, n);
     Gi.setZero();
     for (const Entry& e : b.F[i]) {
-      Gi.col(e.col) += e.value * k_.S.col(e.row);
-      if (e.row != e.col) Gi.col(e.row) += e.value * k_.S.col(e.col);
+      Gi.col(e.col) += e.value * w.S.col(e.row);
+      if (e.row != e.col) Gi.col(e.row) += e.value * w.S.col(e.col);
     }
-    k_.tr(i) = Gi.trace();  // ∂(−log det Z)/∂x = tr(S F)
+    kern.tr(i) = Gi.trace();  // ∂(−log det Z)/∂x = tr(S F)
     Eigen::Map<Mat>(GT.col(i).data(), n, n) = Gi.transpose();
   }
-  k_.h.noalias() = G.transpose() * GT;
+  kern.h.noalias() = G.transpose() * GT;
 }
 
-void NewtonMatrix::pd_kernel(const IBlock& b, int count, const Mat& left, const Mat& right) {
+void NewtonMatrix::pd_kernel(const IBlock& b, int count, const Mat& left, const Mat& right, Scratch& w, Kernels& kern) {
   const int n = b.size;
-  Eigen::Map<Mat> Y(k_.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
-  Eigen::Map<Mat> GT(k_.gt_buf.data(), static_cast<Eigen::Index>(n) * n, count);
-  k_.tr.resize(count);
+  Eigen::Map<Mat> Y(w.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  Eigen::Map<Mat> GT(w.gt_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  kern.tr.resize(count);
   for (int i = 0; i < count; ++i) {
     Eigen::Map<Mat> Yi(Y.col(i).data(), n, n);
     // (R F_i)ᵀ = F_i R, formed by rows (R symmetric: row c of R is its column c): no
@@ -218,37 +242,37 @@ void NewtonMatrix::pd_kernel(const IBlock& b, int count, const Mat& left, const 
         Gi.row(e.col) += e.value * right.col(e.row).transpose();
       }
     }
-    k_.tr(i) = Gi.trace();
+    kern.tr(i) = Gi.trace();
   }
-  // k_.h is symmetric (tr(F_i L F_j R) = tr(F_j L F_i R) for symmetric L, R): only its lower
+  // kern.h is symmetric (tr(F_i L F_j R) = tr(F_j L F_i R) for symmetric L, R): only its lower
   // triangle is formed and read.
-  k_.h.resize(count, count);
+  kern.h.resize(count, count);
   // A GEMM, not a sum over the coefficients' row supports: that sum needs fewer products, but its
   // different rounding turns converging runs into stalls.
-  k_.h.triangularView<Eigen::Lower>() = Y.transpose() * GT;  // half the GEMM
+  kern.h.triangularView<Eigen::Lower>() = Y.transpose() * GT;  // half the GEMM
 }
 
-void NewtonMatrix::gram_kernel(const IBlock& b, int count, const BlockFactors& f) {
+void NewtonMatrix::gram_kernel(const IBlock& b, int count, const BlockFactors& f, Scratch& w, Kernels& kern) {
   const int n = b.size;
-  Eigen::Map<Mat> H(k_.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
+  Eigen::Map<Mat> H(w.g_buf.data(), static_cast<Eigen::Index>(n) * n, count);
   // Variables without a low-rank form: K_i = F_i R as consecutive n × n blocks of one
   // n × (n·dense) matrix (column-major), so that L⁻¹ K is a single GEMM.
-  k_.dense_vars.clear();
-  k_.u.resize(n);
-  k_.v.resize(n);
-  k_.tr.resize(count);
+  w.dense_vars.clear();
+  w.u.resize(n);
+  w.v.resize(n);
+  kern.tr.resize(count);
   for (int i = 0; i < count; ++i) {
-    k_.tr(i) = trace_product(b.F[i], f.S);
+    kern.tr(i) = trace_product(b.F[i], f.S);
     const auto& cover = b.cover[i];
     if (cover.empty()) {
-      auto Ki = Eigen::Map<Mat>(k_.gt_buf.data(), n, static_cast<Eigen::Index>(n) * count)
-                    .middleCols(static_cast<Eigen::Index>(k_.dense_vars.size()) * n, n);
+      auto Ki = Eigen::Map<Mat>(w.gt_buf.data(), n, static_cast<Eigen::Index>(n) * count)
+                    .middleCols(static_cast<Eigen::Index>(w.dense_vars.size()) * n, n);
       Ki.setZero();
       for (const Entry& e : b.F[i]) {
         Ki.row(e.row) += e.value * f.Rt.col(e.col).transpose();
         if (e.row != e.col) Ki.row(e.col) += e.value * f.Rt.col(e.row).transpose();
       }
-      k_.dense_vars.push_back(i);
+      w.dense_vars.push_back(i);
       continue;
     }
     // L⁻¹ F R = Σ_s (L⁻¹ e_s)(Rᵀ g_s)ᵀ + (L⁻¹ g_s)(e_sᵀ R): two outer products per term,
@@ -256,8 +280,8 @@ void NewtonMatrix::gram_kernel(const IBlock& b, int count, const BlockFactors& f
     // overhead at n = 6–12 costs more than the arithmetic).
     double* h = H.col(i).data();
     std::fill(h, h + static_cast<std::size_t>(n) * n, 0.0);
-    double* u = k_.u.data();
-    double* v = k_.v.data();
+    double* u = w.u.data();
+    double* v = w.v.data();
     const double* li = f.Li.data();
     const double* rt = f.Rt.data();
     for (const CoverTerm& t : cover) {
@@ -280,18 +304,18 @@ void NewtonMatrix::gram_kernel(const IBlock& b, int count, const BlockFactors& f
       }
     }
   }
-  if (!k_.dense_vars.empty()) {
+  if (!w.dense_vars.empty()) {
     // An explicit L⁻¹ and a GEMM, not a triangular solve: at n = 8–12 Eigen's TRSM costs far
     // more.
-    const Eigen::Index cols = static_cast<Eigen::Index>(n) * static_cast<Eigen::Index>(k_.dense_vars.size());
-    Eigen::Map<Mat> K(k_.gt_buf.data(), n, cols);
-    Eigen::Map<Mat> LK(k_.gt_buf.data() + static_cast<std::size_t>(n) * cols, n, cols);
+    const Eigen::Index cols = static_cast<Eigen::Index>(n) * static_cast<Eigen::Index>(w.dense_vars.size());
+    Eigen::Map<Mat> K(w.gt_buf.data(), n, cols);
+    Eigen::Map<Mat> LK(w.gt_buf.data() + static_cast<std::size_t>(n) * cols, n, cols);
     LK.noalias() = f.Li * K;
-    for (std::size_t d = 0; d < k_.dense_vars.size(); ++d)
-      Eigen::Map<Mat>(H.col(k_.dense_vars[d]).data(), n, n) = LK.middleCols(static_cast<Eigen::Index>(d) * n, n);
+    for (std::size_t d = 0; d < w.dense_vars.size(); ++d)
+      Eigen::Map<Mat>(H.col(w.dense_vars[d]).data(), n, n) = LK.middleCols(static_cast<Eigen::Index>(d) * n, n);
   }
-  k_.h.resize(count, count);
-  k_.h.triangularView<Eigen::Lower>() = H.transpose() * H;
+  kern.h.resize(count, count);
+  kern.h.triangularView<Eigen::Lower>() = H.transpose() * H;
 }
 
 }  // namespace tsobs::synth::barrier

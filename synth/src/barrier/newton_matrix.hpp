@@ -14,9 +14,11 @@
 
 #include "iterate.hpp"
 #include "linear_system.hpp"
+#include "parallel.hpp"
 #include "problem.hpp"
 #include "tsobs/synth/backend.hpp"
 
+#include <memory>
 #include <vector>
 
 namespace tsobs::synth::barrier {
@@ -66,6 +68,9 @@ class NewtonMatrix {
   /// Counts factorize() calls: tells whether the factor is still the one a caller made.
   long generation() const { return state_.generation; }
 
+  /// The threads of the per-block loops (parallel.hpp); null: the loops run on the caller's.
+  BlockPool* pool() { return pool_.get(); }
+
   /// Dense copy of the matrix (tests).
   Mat dense();
   /// The linear system (tests: solve_pd_system).
@@ -74,17 +79,19 @@ class NewtonMatrix {
  private:
   /// factorize() of the values as they are, keeping the scale and the regularized() flag.
   bool refactor();
-  /// h's lower triangle added at the block's positions in the values.
-  void add_lower(std::size_t k, int count);
+  struct Kernels;
+  struct Scratch;
+  /// h's lower triangle of `kern` added at block k's positions in the values.
+  void add_lower(std::size_t k, int count, const Kernels& kern);
 
   /// Barrier kernel of block b (all its variables): traces tr(i) = tr(S F_i) and
   /// h = [tr(S F_i S F_j)], S = Z⁻¹ from llt, from G_i = S F_i (O(nnz(F_i)·n) each) and one GEMM
   /// (2·count²·n² flops): H_ij = Σ_pq G_i(p,q) G_j(q,p) = vec(G_i)ᵀ vec(G_jᵀ).
-  void block_kernel(const IBlock& b, const Eigen::LLT<Mat>& llt, int count);
+  static void block_kernel(const IBlock& b, const Eigen::LLT<Mat>& llt, int count, Scratch& w, Kernels& k);
   /// Product-form primal–dual kernel of block b: traces tr(i) = tr(R F_i) and
   /// h = [tr(F_i L F_j R)] = [vec(L F_i)ᵀ vec((R F_j)ᵀ)], one GEMM as in block_kernel
   /// (L = X, R = Z⁻¹ for the Newton matrix; L = R = X for the dual correction).
-  void pd_kernel(const IBlock& b, int count, const Mat& left, const Mat& right);
+  static void pd_kernel(const IBlock& b, int count, const Mat& left, const Mat& right, Scratch& w, Kernels& k);
   /// Gram form of the primal–dual kernel for the Newton matrix: with Z = L Lᵀ and X = R Rᵀ
   /// (f.Li = L⁻¹, f.R = R), tr(F_i X F_j Z⁻¹) = ⟨H_i, H_j⟩ for H_i = L⁻¹ F_i R, so h = HᵀH (half
   /// a GEMM) and tr(i) = tr(F_i Z⁻¹). Why not pd_kernel's [vec(X F_i)ᵀ vec(F_j Z⁻¹)]: near the
@@ -93,10 +100,10 @@ class NewtonMatrix {
   /// formed from factors whose rounding is relative to |L⁻¹||F_i||R|, positive semidefinite up to
   /// the rounding of one product: fewer iterations, and no stalls at large r, for the same optima.
   /// Barrier::pd_direction forms X dZ Z⁻¹ from the same factors.
-  void gram_kernel(const IBlock& b, int count, const BlockFactors& f);
+  static void gram_kernel(const IBlock& b, int count, const BlockFactors& f, Scratch& w, Kernels& k);
 
-  /// The kernels' scratch and output.
-  struct Kernels {
+  /// A kernel's scratch: one per thread.
+  struct Scratch {
     // Eigen's alignment (not malloc's 16 bytes): the kernels map these buffers as matrices, and
     // Eigen's vectorised products and reductions split their loops at the first aligned element,
     // so with malloc's alignment the rounding, and with it the iterates, would depend on where
@@ -106,8 +113,12 @@ class NewtonMatrix {
     Mat S;                        ///< block_kernel: Z⁻¹
     Vec u, v;                     ///< gram_kernel scratch
     std::vector<int> dense_vars;  ///< gram_kernel: the variables without a low-rank form
-    Mat h;                        ///< the block's contribution (lower triangle at least)
-    Vec tr;                       ///< the block's gradient terms
+    Eigen::LLT<Mat> xllt;         ///< prepare_factors scratch
+  };
+  /// A kernel's output, read by the accumulation: one per slot of a chunk of blocks.
+  struct Kernels {
+    Mat h;   ///< the block's contribution (lower triangle at least)
+    Vec tr;  ///< the block's gradient terms
   };
   struct FactorState {
     bool regularized = false;
@@ -122,9 +133,11 @@ class NewtonMatrix {
   LinearSystem sys_;
   std::vector<std::vector<int>> hpos_;  ///< per block: the values' positions of its pairs
   std::vector<int> diag_pos_;           ///< per variable: its diagonal entry's position
-  Kernels k_;
+  int threads_;                       ///< barrier_threads(BarrierOptions::threads)
+  std::unique_ptr<BlockPool> pool_;   ///< null with one thread or fewer than kParallelBlocks blocks
+  std::vector<Scratch> scratch_;  ///< per thread
+  std::vector<Kernels> slots_;    ///< per block of a chunk: 1 with one thread, else 128 per thread
   FactorState state_;
-  Eigen::LLT<Mat> xllt_;  ///< prepare_factors scratch
 };
 
 }  // namespace tsobs::synth::barrier

@@ -1,5 +1,7 @@
 #include "step.hpp"
 
+#include "parallel.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -194,14 +196,19 @@ bool Barrier::pd_direction(double sigma_mu, const Direction* affine) {
   const Vec& x = pt_.x();
   Vec rhs = -ip_.c - sigma_mu * p_;
   if (affine) {
-    for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
+    parallel_all(newton_.pool(), ip_.blocks.size(), [&](std::size_t k) {
       const IBlock& b = ip_.blocks[k];
       BlockFactors& f = factors_[k];
       // dX_a dZ_a Z⁻¹, kept in C for the dX below (computed once per iteration).
       f.T.noalias() = affine->dX[k] * affine->dZ[k];
       f.C.noalias() = f.T * f.S;
-      for (std::size_t a = 0; a < b.vars.size(); ++a) rhs(b.vars[a]) += trace_product(b.F[a], f.C);
-    }
+      f.tr.resize(static_cast<Eigen::Index>(b.vars.size()));
+      for (std::size_t a = 0; a < b.vars.size(); ++a) f.tr(static_cast<Eigen::Index>(a)) = trace_product(b.F[a], f.C);
+      return true;
+    });
+    for (std::size_t k = 0; k < ip_.blocks.size(); ++k)  // in block order (parallel.hpp)
+      for (std::size_t a = 0; a < ip_.blocks[k].vars.size(); ++a)
+        rhs(ip_.blocks[k].vars[a]) += factors_[k].tr(static_cast<Eigen::Index>(a));
     for (int j = 0; j < ip_.nv; ++j) {
       if (std::isfinite(ip_.lower(j))) rhs(j) -= affine->dwl(j) * affine->dx(j) / (x(j) - ip_.lower(j));
       if (std::isfinite(ip_.upper(j))) rhs(j) -= affine->dwu(j) * affine->dx(j) / (ip_.upper(j) - x(j));
@@ -216,8 +223,7 @@ bool Barrier::pd_direction(double sigma_mu, const Direction* affine) {
 
 bool Barrier::direction_from_dx(double sigma_mu, const Direction* affine) {
   const Vec& x = pt_.x();
-  bool finite = true;
-  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
+  const bool finite = parallel_all(newton_.pool(), ip_.blocks.size(), [&](std::size_t k) {
     const IBlock& b = ip_.blocks[k];
     BlockFactors& f = factors_[k];
     const Mat& X = dual_.X[k];
@@ -247,8 +253,8 @@ bool Barrier::direction_from_dx(double sigma_mu, const Direction* affine) {
     if (affine) dX += f.C;
     f.T = 0.5 * (dX + dX.transpose());  // sym(·) into T: dX must not alias its transpose
     dX = sigma_mu * f.S - X - f.T;
-    finite = finite && dX.allFinite();
-  }
+    return dX.allFinite();
+  });
   const Vec& wl = dual_.wl;
   const Vec& wu = dual_.wu;
   dir_.dwl = Vec::Zero(ip_.nv);
@@ -369,22 +375,23 @@ bool Barrier::pd_update(double ap, double ad) {
     x = x0 + ap * dir_.dx;
     bool ok = true;
     for (int j = 0; j < ip_.nv && ok; ++j) ok = x(j) > ip_.lower(j) && x(j) < ip_.upper(j);
-    for (std::size_t k = 0; k < ip_.blocks.size() && ok; ++k) ok = pt_.refresh_block(k);
+    ok = ok && parallel_all(newton_.pool(), ip_.blocks.size(), [&](std::size_t k) { return pt_.refresh_block(k); });
     if (ok) break;
     if (attempt == 19) {
       x = x0;
-      for (std::size_t k = 0; k < ip_.blocks.size(); ++k) pt_.refresh_block(k);
+      parallel_all(newton_.pool(), ip_.blocks.size(), [&](std::size_t k) { return pt_.refresh_block(k); });
       return false;
     }
     ap *= 0.5;
   }
-  for (std::size_t k = 0; k < ip_.blocks.size(); ++k) {
+  parallel_all(newton_.pool(), ip_.blocks.size(), [&](std::size_t k) {
     Mat& X = dual_.X[k];
     Mat& T = factors_[k].T;
     X += ad * dir_.dX[k];
     T = 0.5 * (X + X.transpose());  // (no aliasing of X with its transpose)
     X = T;
-  }
+    return true;
+  });
   dual_.wl += ad * dir_.dwl;
   dual_.wu += ad * dir_.dwu;
   return true;

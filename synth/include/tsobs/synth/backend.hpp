@@ -122,6 +122,11 @@ struct BarrierOptions {
   /// Iterative refinement steps of each Newton solve against the assembled matrix; >= 0. Default 2:
   /// recovers the directions a damped factor damps with curvature well above the damping.
   int refinement_steps = 2;
+  /// Threads for the per-block work (the Newton matrix's block kernels, the directions, the
+  /// block factorisations); >= 0, 0 = every core (OpenMP's default). Each block is formed by the
+  /// same code whatever thread runs it, and the sums over blocks are taken in block order after
+  /// the parallel part, so the iterates are bit-identical for every thread count.
+  int threads = 0;
 
   void validate() const;
 };
