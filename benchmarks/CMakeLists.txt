@@ -7,5 +7,7 @@ if(TSOBS_BENCH_SOURCES)
                                             nlohmann_json::nlohmann_json tsobs_warnings)
   target_compile_definitions(tsobs_bench PRIVATE
     TSOBS_BENCH_RESULTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/results"
-    TSOBS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    TSOBS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    TSOBS_CLI_PATH="$<TARGET_FILE:tsobs>")
+  add_dependencies(tsobs_bench tsobs)
 endif()

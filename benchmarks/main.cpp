@@ -70,7 +70,7 @@ void summarise(SolverRecord& rec) {
   rec.rep = rec.runs[order[(order.size() - 1) / 2]].result;
   rec.med.clear();
   for (const char* key : {"t_model", "t_detectability", "t_build", "t_export", "t_solve", "t_parse", "t_factor",
-                          "t_recover", "t_gains", "t_certify", "t_write", "t_total"}) {
+                          "t_recover", "t_gains", "t_certify", "t_write", "t_total", "t_beta", "t_robustness"}) {
     std::vector<double> v;
     for (const auto& r : rec.runs)
       if (r.result.contains(key) && r.result[key].is_number()) v.push_back(r.result[key].get<double>());
@@ -214,13 +214,15 @@ struct RowPlan {
 
 int bench_main(int argc, char** argv) {
   Options opt;
-  std::string backends = "ipopt,nlopt,barrier", references = "sdpa,dsdp,csdp";
+  std::string backends = "ipopt,nlopt,barrier,barrier-1t,cli", references = "sdpa,dsdp,csdp";
   CLI::App app{"tsobs_bench: solve time against rule count (docs/design.md §8)"};
   app.add_flag("--quick", opt.quick, "Under a minute: FJRM rows and synthetic r <= 64, 1 repeat, short limits");
-  auto* mr = app.add_option("--max-rules", opt.max_rules, "Largest synthetic rule count (power of two, <= 4096)");
+  auto* mr = app.add_option("--max-rules", opt.max_rules, "Largest synthetic rule count (power of two, <= 16384)");
   app.add_option("--min-rules", opt.min_rules, "Smallest synthetic rule count (power of two; default 2)");
   auto* rp = app.add_option("--repeats", opt.repeats, "Repeats per measurement (median reported)")->check(CLI::PositiveNumber);
-  app.add_option("--backends", backends, "tsobs backends: ipopt,nlopt,barrier");
+  app.add_option("--backends", backends,
+                 "tsobs configurations: ipopt, nlopt, barrier (every core), barrier-1t (one thread), cli (the tsobs "
+                 "program as a process with its defaults, the beta search included)");
   app.add_option("--references", references, "Reference solvers: sdpa,dsdp,csdp (empty: none)");
   app.add_option("--out", opt.out_dir, "Output directory (default benchmarks/results, quick: benchmarks/results/quick)");
   auto* tl = app.add_option("--time-limit", opt.time_limit_s, "Per-solve wall-clock limit [s]")->check(CLI::PositiveNumber);
@@ -254,8 +256,8 @@ int bench_main(int argc, char** argv) {
   opt.backends = split_list(backends);
   opt.references = split_list(references);
   for (const auto& b : opt.backends)
-    if (b != "ipopt" && b != "nlopt" && b != "barrier") {
-      std::cerr << "--backends: unknown backend '" << b << "' (expected ipopt, nlopt, barrier)\n";
+    if (b != "ipopt" && b != "nlopt" && b != "barrier" && b != "barrier-1t" && b != "cli") {
+      std::cerr << "--backends: unknown backend '" << b << "' (expected ipopt, nlopt, barrier, barrier-1t, cli)\n";
       return 2;
     }
   for (const auto& r : opt.references)
@@ -263,8 +265,8 @@ int bench_main(int argc, char** argv) {
       std::cerr << "--references: unknown reference solver '" << r << "' (expected sdpa, dsdp, csdp)\n";
       return 2;
     }
-  if (opt.max_rules < 2 || opt.max_rules > 4096 || (opt.max_rules & (opt.max_rules - 1)) != 0) {
-    std::cerr << "--max-rules: expected a power of two in [2, 4096], got " << opt.max_rules << "\n";
+  if (opt.max_rules < 2 || opt.max_rules > 16384 || (opt.max_rules & (opt.max_rules - 1)) != 0) {
+    std::cerr << "--max-rules: expected a power of two in [2, 16384], got " << opt.max_rules << "\n";
     return 2;
   }
   if (opt.min_rules < 2 || opt.min_rules > opt.max_rules || (opt.min_rules & (opt.min_rules - 1)) != 0) {

@@ -92,6 +92,58 @@ void record_verdict(const GainsFile* g, const verify::Certificate& cert, double 
   out["t_write"] = since(t);
 }
 
+/// `tsobs design` as a user runs it: the program as a process, its defaults (auto backend, the
+/// β search, robustness report), only the problem's condition, objective and bounds given. The
+/// time is the process's wall time (start-up, model file, every stage); the stages come from its
+/// --json (timings).
+void run_cli(const ChildTask& task, nlohmann::json& out) {
+  namespace fs = std::filesystem;
+  auto bound = [](double b) { return b > 0 ? fmt(b, 17) : std::string("none"); };
+  const fs::path json = fs::path(task.workdir) / "cli.json";
+  const fs::path err = fs::path(task.workdir) / "cli.err";
+  const std::string cmd = std::string("'") + TSOBS_CLI_PATH + "' design '" + task.model_path +
+                          "' --condition lipschitz --objective max-beta --bound-p " + bound(task.bound_p) + " --bound-w " +
+                          bound(task.bound_w) + " --time-limit " + fmt(task.time_limit_s, 17) + " --output '" +
+                          (fs::path(task.workdir) / "gains-cli.json").string() + "' --json > '" + json.string() +
+                          "' 2> '" + err.string() + "'";
+  const auto t = Clock::now();
+  const int rc = std::system(cmd.c_str());
+  out["t_solve"] = since(t);  // the whole process: what the user waits for
+  out["exit_code"] = rc;
+  nlohmann::json j;
+  try {
+    std::ifstream in(json);
+    j = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    out["status"] = "error";
+    std::ifstream in(err);
+    std::string msg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    out["message"] = "tsobs design exit " + std::to_string(rc) + ": " + msg.substr(0, 500);
+    return;
+  }
+  out["status"] = j.value("status", "error");
+  out["raw_status"] = j.value("raw_status_name", "");
+  out["iterations"] = j.value("iterations", -1);
+  out["objective"] = j.contains("objective") ? j["objective"] : nlohmann::json(nullptr);
+  out["verdict"] = j.value("verdict", "inconclusive");
+  out["beta"] = j.contains("beta") ? j["beta"] : nlohmann::json(nullptr);
+  if (j.contains("timings")) {
+    const nlohmann::json& tm = j["timings"];
+    out["t_detectability"] = tm.value("detectability_s", 0.0);
+    out["t_beta"] = tm.value("beta_s", 0.0);
+    out["t_certify"] = tm.value("certify_s", 0.0);
+    out["t_robustness"] = tm.value("robustness_s", 0.0);
+  }
+  out["t_build"] = 0.0;
+  out["t_export"] = 0.0;
+  out["t_parse"] = 0.0;
+  out["t_recover"] = 0.0;
+  out["t_gains"] = 0.0;
+  out["t_write"] = 0.0;
+  out["t_factor"] = nullptr;
+  out["message"] = "tsobs design exit " + std::to_string(rc);
+}
+
 }  // namespace
 
 bool is_reference(const std::string& solver) { return solver == "sdpa" || solver == "csdp" || solver == "dsdp"; }
@@ -111,12 +163,15 @@ nlohmann::json run_task(const ChildTask& task) {
       return out;
     }
     const synth::DesignSettings settings = bench_settings(task);
-    if (!is_reference(task.solver)) {
+    if (task.solver == "cli") {
+      run_cli(task, out);
+    } else if (!is_reference(task.solver)) {
       // The design pipeline as the command line runs it, without the β search (the problem's β
       // is optimised; the benchmark measures model in → verified gains out of the solve path).
       pipeline::Settings ps;
       ps.design = settings;
-      ps.backend = task.solver;
+      ps.backend = task.solver == "barrier-1t" ? "barrier" : task.solver;
+      if (task.solver == "barrier-1t") ps.solver.barrier.threads = 1;
       ps.solver.time_limit_s = task.time_limit_s;
       ps.compute_beta_required = false;
       const pipeline::Result r = pipeline::run_design(model, ps);

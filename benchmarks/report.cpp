@@ -151,7 +151,8 @@ void write_csv(const Options& opt, const std::vector<Row>& rows) {
   std::ofstream os(opt.out_dir + "/results.csv");
   os << "family,rules,premises,vars,blocks,solver,kind,status,raw_status,verdict,iterations,objective,rel_sdpa,rel_dsdp,"
         "rel_csdp,counts,refs_agree,t_total_s,t_solve_s,t_model_s,t_build_s,t_export_s,t_recover_s,t_gains_s,"
-        "t_certify_s,t_write_s,t_factor_s,t_parse_s,peak_rss_mb,baseline_rss_mb,cpu_s,repeats,skip_reason\n";
+        "t_certify_s,t_write_s,t_factor_s,t_parse_s,t_beta_s,t_robustness_s,peak_rss_mb,baseline_rss_mb,cpu_s,repeats,"
+        "skip_reason\n";
   os.precision(10);
   for (const Row& row : rows)
     for (const SolverRecord& s : row.solvers) {
@@ -168,6 +169,7 @@ void write_csv(const Options& opt, const std::vector<Row>& rows) {
          << (row.refs_agree ? "yes" : "no") << "," << t("t_total") << "," << t("t_solve") << "," << t("t_model") << ","
          << t("t_build") << "," << t("t_export") << "," << t("t_recover") << "," << t("t_gains") << ","
          << t("t_certify") << "," << t("t_write") << "," << t("t_factor") << "," << t("t_parse") << ","
+         << t("t_beta") << "," << t("t_robustness") << ","
          << (s.skipped ? "" : g(s.max_rss_mb, 5)) << "," << g(row.baseline_rss_mb, 5) << ","
          << (s.skipped ? "" : g(s.cpu_s, 5)) << "," << s.runs.size() << "," << csv_field(s.skip_reason) << "\n";
     }
@@ -426,6 +428,22 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
         os << " (ipopt on the same row: " << secs(med(*ip, "t_total")) << " s, " << g(med(*fr, "t_total") / med(*ip, "t_total"), 3)
            << "x" << (ip->counts ? "" : ", does not count") << ".)";
       os << "\n";
+    }
+    // What a user waits for: `tsobs design` with its defaults as a process (the β search beside the
+    // solve, the robustness report) against the reference's own solver process (start-up, file
+    // read, solve), which has neither.
+    os << "1b. FJRM paper16, `tsobs design` with its defaults as a process (column cli) >= 3x faster than the fastest "
+          "reference's solver process: ";
+    const SolverRecord* cl = fj ? find(*fj, "cli") : nullptr;
+    if (!fj) os << "not run.\n";
+    else if (!cl || cl->skipped) os << "cli not run on this row.\n";
+    else if (!fr) os << "no reference reported optimal.\n";
+    else {
+      const double ratio = med(*fr, "t_solve") / med(*cl, "t_total");
+      os << "cli " << secs(med(*cl, "t_total")) << " s (of which the beta search, beside the solve, "
+         << secs(med(*cl, "t_beta")) << " s and the robustness report " << secs(med(*cl, "t_robustness"))
+         << " s), " << fr->solver << "'s process " << secs(med(*fr, "t_solve")) << " s: " << g(ratio, 3) << "x -> **"
+         << (ratio >= 3 && cl->counts ? "met" : "not met") << "**.\n";
     }
     os << "2. r = 1024: fastest tsobs backend >= 5x faster than the fastest reference (end to end): ";
     if (!r1024) os << "r = 1024 not run.\n";

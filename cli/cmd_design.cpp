@@ -56,11 +56,12 @@ struct DesignCommand {
   int threads = 0;
 };
 
-/// How far each physical parameter can move with the design still proved (robustness.hpp).
-void report_robustness(std::ostream& rep, nlohmann::json& j, const TSModel& model, const pipeline::Result& r,
+/// How far each physical parameter can move with the design still proved (robustness.hpp); returns
+/// the time it took [s].
+double report_robustness(std::ostream& rep, nlohmann::json& j, const TSModel& model, const pipeline::Result& r,
                        const pipeline::Settings& s) {
   const pipeline::Robustness rb = pipeline::parameter_robustness(model, *r.gains, s.certify);
-  if (rb.parameters.empty()) return;
+  if (rb.parameters.empty()) return rb.time_s;
   rep << "Robustness (one parameter at a time: the model rebuilt with the changed value, the same gains re-proved by verify"
       << (rb.observer ? ", the LMI and the observer guarantee" : ", the LMI") << "; each end shown was itself re-proved, "
       << "values in between are not each proved; " << rb.proofs << " proofs, " << fmt(rb.time_s, 3) << " s):\n";
@@ -76,6 +77,7 @@ void report_robustness(std::ostream& rep, nlohmann::json& j, const TSModel& mode
                                {"down_reason", p.down_reason}, {"up_reason", p.up_reason}});
   }
   if (!rb.complete) rep << "  (time limit: some parameters were not searched)\n";
+  return rb.time_s;
 }
 
 void print_certificate(std::ostream& os, const InfeasibilityCertificate& cert, bool vertices) {
@@ -279,6 +281,7 @@ int run_design(const DesignCommand& o) {
 
   std::ostringstream rep;
   nlohmann::json j;
+  double robustness_s = 0.0;
   j["model"] = model.name;
   j["condition"] = info.name;
   j["objective_kind"] = synth::to_string(ds.objective);
@@ -347,7 +350,7 @@ int run_design(const DesignCommand& o) {
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
     } else {
       report_design(rep, j, r, settings);
-      if (r.verified() && o.robustness) report_robustness(rep, j, model, r, settings);
+      if (r.verified() && o.robustness) robustness_s = report_robustness(rep, j, model, r, settings);
       if (r.verified() && !o.output.empty()) {
         write_gains_file_atomic(o.output, *r.gains);
         rep << "Gains written to " << o.output << "\n";
@@ -384,6 +387,11 @@ int run_design(const DesignCommand& o) {
   j["verdict"] = verify::to_string(r.verdict);
   j["observer_proved"] = r.observer_proved;
   j["time_s"] = r.timings.total_s;
+  // Where the time went [s]; the β search ran beside the solve (design_pipeline.cpp), so the
+  // stages may sum to more than the total.
+  j["timings"] = {{"detectability_s", r.timings.detectability_s}, {"beta_s", r.timings.beta_s},
+                  {"solve_s", r.run.solve_time_s},           {"certify_s", r.timings.certify_s},
+                  {"robustness_s", robustness_s},           {"total_s", r.timings.total_s}};
   if (o.json) std::cout << j.dump(2) << "\n"; else std::cout << rep.str();
   if (!o.report_path.empty()) write_text_file_atomic(o.report_path, rep.str());
   return r.verified() ? kExitOk : kExitNotVerified;
