@@ -20,6 +20,6 @@ for ex in fjrm-paper fjrm-encoder fjrm-twist; do
     jq -r --arg ex "$ex" --arg cond "$cond" --arg obj "$obj" '
       def f: if . == null then "–" else (. * 1e4 | round / 1e4 | tostring) end;
       def g: if . == null then "–" else tostring | .[0:8] end;
-      "| \($ex) | \($cond) | \($obj) | \(.verdict) | \(if .observer_proved then "yes" else "no" end) | \(if .verdict == "infeasible" then "–" else (.alpha | f) end) | \(.beta | g) | \(.beta_required | g) | \(if (.beta != null and .beta_required != null) then (.beta / .beta_required | tostring | .[0:8]) else "–" end) | \(.solve_time_s // 0 | f) |"' <<<"$out"
+      "| \($ex) | \($cond) | \($obj) | \(.verdict) | \(if .observer_proved then "yes" else "no" end) | \(if .verdict == "infeasible" then "–" else (.alpha | f) end) | \(if .verdict == "infeasible" then "–" else (.beta | g) end) | \(.beta_required | g) | \(if (.verdict != "infeasible" and .beta != null and .beta_required != null) then (.beta / .beta_required | tostring | .[0:8]) else "–" end) | \(.solve_time_s // 0 | f) |"' <<<"$out"
   done
 done
