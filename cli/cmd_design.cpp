@@ -29,7 +29,9 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -54,7 +56,24 @@ struct DesignCommand {
   std::string scale_states = "none";
   bool robustness = true;
   int threads = 0;
+  bool quiet = false;
 };
+
+/// Progress of a long solve on stderr (the report itself goes to stdout): nothing during the first
+/// 2 s, then a line at most every 2 s — stage, iteration, objective, gap bound, elapsed.
+std::function<void(const synth::SolveProgress&)> progress_printer() {
+  using Clock = std::chrono::steady_clock;
+  auto last = std::make_shared<Clock::time_point>(Clock::now());
+  const auto start = Clock::now();
+  return [last, start](const synth::SolveProgress& p) {
+    const auto now = Clock::now();
+    if (now - start < std::chrono::seconds(2) || now - *last < std::chrono::seconds(2)) return;
+    *last = now;
+    std::cerr << "tsobs design: " << p.stage << ", iteration " << p.iteration << ", objective " << fmt(p.objective, 8)
+              << ", gap bound " << fmt(p.gap, 3) << ", "
+              << fmt_fixed(std::chrono::duration<double>(now - start).count(), 1) << " s\n";
+  };
+}
 
 /// How far each physical parameter can move with the design still proved (robustness.hpp); returns
 /// the time it took [s].
@@ -129,6 +148,7 @@ pipeline::Settings to_pipeline_settings(const DesignCommand& o) {
   s.solver.tolerance = o.tolerance;
   s.solver.verbose = o.verbose;
   s.solver.barrier.threads = o.threads;
+  if (!o.json && !o.quiet && !o.verbose) s.solver.progress = progress_printer();
   // --algorithm names an algorithm of the backend that will run (auto resolved first).
   synth::set_algorithm(s.solver, pipeline::resolve_backend(o.backend, s.design), o.algorithm);
   s.beta.seed = static_cast<unsigned>(o.seed);
@@ -447,6 +467,7 @@ Runner add_design(CLI::App& app) {
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
+  app.add_flag("--quiet,-q", o->quiet, "No progress lines on stderr during long solves (--json never prints them)");
   app.add_option("--threads", o->threads,
                  "Threads of the barrier's per-rule work (0: every core, the default; the result is bit-identical "
                  "for every count)")

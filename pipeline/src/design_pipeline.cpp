@@ -278,10 +278,12 @@ void certify_interval(const TSModel& model, const Settings& s, const GainsFile& 
 /// The optimality word of a decided run (Result::optimality).
 std::string optimality(const Settings& s, const Result& res) {
   if (!res.verified()) return "unknown";
+  // A certified interval this narrow proves the optimum to its width whatever the solver's status
+  // (an α search that ended in the gray zone above α_lo, a max-β run that stalled at the optimum).
+  if (res.interval && res.interval->relative_width <= s.optimal_width) return "optimal";
   if (s.design.objective != synth::Objective::Feasible && res.run.result.status != synth::SolveStatus::Optimal)
     return "not optimal";
   if (!res.interval) return "unknown";
-  if (res.interval->relative_width <= s.optimal_width) return "optimal";
   if (res.run.result.status == synth::SolveStatus::Optimal && res.interval->relative_width > 1e-3) return "contradicted";
   return "not optimal";
 }

@@ -98,6 +98,13 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     SolverSettings s = solver;
     s.tolerance = tolerance_at(alpha);
     s.time_limit_s = std::max(1e-3, solver.time_limit_s - elapsed());
+    if (solver.progress)  // the probe's solve, named by its α and counted from the search's start
+      s.progress = [&, alpha, probe_no = out.probes.size() + 1](const SolveProgress& sp) {
+        SolveProgress q = sp;
+        q.stage = "alpha search, probe " + std::to_string(probe_no) + " at alpha = " + fmt(alpha, 8) + ", " + sp.stage;
+        q.elapsed_s = elapsed();
+        solver.progress(q);
+      };
     DesignRun run = solve_design(model, fs, backend, s);
     const AlphaProbe p = classify(run, alpha, eps);
     out.probes.push_back(p);
@@ -136,9 +143,13 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
       creep = 0.5 * width;
     }
     double next = std::nan("");
+    // The creep trusts a prediction made at the current α_lo; a feasible end without a value or
+    // slope (a solve that returned no dual point) leaves only a stale one, and creeping from it
+    // would crawl up from α_lo in steps of the tolerance.
+    const bool lo_predicts = std::isfinite(v_lo) && std::isfinite(s_lo);
     if (std::isfinite(root) && inside(root)) {
       next = root;
-    } else if (std::isfinite(root) && root <= lo) {
+    } else if (std::isfinite(root) && root <= lo && lo_predicts) {
       next = lo + creep;
       creep *= 2.0;
     } else if (std::isfinite(v_top) && std::isfinite(s_top) && s_top > 0.0 && inside(top - (v_top - vt) / s_top)) {
@@ -152,8 +163,12 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     // Two probes that have not halved the bracket (far from the root the two one-sided steps
     // can both make little progress): bisection.
     const bool slow = top < kInf && widths.size() >= 3 && (top - lo) > 0.5 * widths[widths.size() - 3];
+    // Bisection on a log scale while the bracket spans more than a factor 4 (α_max = 1e3 is
+    // decades above typical rates: halving from it took ten probes to reach α* ≈ 2), linear after.
     if (!std::isfinite(next) || slow || !inside(next))
-      next = upper < kInf ? 0.5 * (lo + upper) : std::max(2.0 * lo, lo + 1.0);
+      next = upper == kInf ? std::max(2.0 * lo, lo + 1.0)
+             : lo > 0.0 && upper > 4.0 * lo ? std::sqrt(lo * upper)
+                                            : 0.5 * (lo + upper);
     return std::min(next, settings.alpha_max);
   };
   auto out_of_time = [&] { return elapsed() >= solver.time_limit_s; };

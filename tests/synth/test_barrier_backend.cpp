@@ -889,3 +889,25 @@ TEST_CASE("barrier: the thread count is validated", "[unit][barrier]") {
     CHECK_THROWS_WITH(make_backend("barrier")->solve(hyperbola_problem(), s), Contains("BarrierOptions::threads"));
   }
 }
+
+TEST_CASE("barrier: progress is reported once per outer iteration, in order", "[unit][barrier]") {
+  const tsobs::TSModel m = random_ts_model(8, 3);
+  const DesignSettings ds = lipschitz_max_beta_settings(DesignSettings{}.bound_w);
+  const Formulation f = build_formulation(m, ds);
+  std::vector<SolveProgress> seen;
+  SolverSettings s;  // zero start: phase 1, then phase 2
+  s.progress = [&](const SolveProgress& p) { seen.push_back(p); };
+  const SolveResult r = make_backend("barrier")->solve(f.problem, s);
+  INFO(r.message);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  REQUIRE(!seen.empty());
+  CHECK(seen.front().stage == "phase 1");
+  CHECK(seen.back().stage == "phase 2");
+  for (std::size_t k = 1; k < seen.size(); ++k) {
+    CHECK(seen[k].iteration >= seen[k - 1].iteration);
+    CHECK(seen[k].elapsed_s >= seen[k - 1].elapsed_s);
+  }
+  CHECK(seen.back().iteration <= r.iterations);
+  // The last report is of the returned point: its objective is the result's (same cᵀx).
+  CHECK(seen.back().objective == r.objective);
+}

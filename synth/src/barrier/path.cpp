@@ -127,6 +127,18 @@ void safeguard_corrector(Barrier& bar, Direction& kept, const BarrierOptions& op
   ad = ad_c;
 }
 
+/// SolverSettings::progress, when set.
+void report_progress(const Run& run, const char* phase, double objective, double gap) {
+  if (!run.settings.progress) return;
+  SolveProgress p;
+  p.stage = phase;
+  p.iteration = run.iterations;
+  p.objective = objective;
+  p.gap = gap;
+  p.elapsed_s = std::chrono::duration<double>(Clock::now() - run.start).count();
+  run.settings.progress(p);
+}
+
 /// The verbose line of a primal–dual step.
 void log_pd_step(const Barrier& bar, const IProblem& ip, const char* phase, double mu, double sigma, double ap,
                  double ad, double ap_aff, double ad_aff) {
@@ -198,6 +210,7 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
     if (run.settings.verbose)
       std::fprintf(stderr, "barrier %s: t = %.3e  c'x = %.10e  gap bound = %.3e  newton steps = %d\n",
                    phase, t, obj, rep.gap, run.iterations);
+    report_progress(run, phase, obj, rep.gap);
     if (after_center) {
       std::string msg = after_center(bar.x(), rep.gap);
       if (!msg.empty()) {
@@ -255,6 +268,7 @@ PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const Stop
     if (run.settings.verbose)
       std::fprintf(stderr, "barrier %s (primal-dual): c'x = %.10e  gap = %.3e  |r|_inf = %.3e  bound = %.3e  steps = %d\n",
                    phase, obj, gap, measures.dual_residual, bound, run.iterations);
+    report_progress(run, phase, obj, bound);
     if (after_center) {
       std::string msg = infeasibility_claim(bar, after_center, bound, run.settings.verbose, phase);
       if (!msg.empty()) {

@@ -5,6 +5,7 @@
 #include "tsobs/synth/lmi.hpp"
 
 #include <chrono>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -149,11 +150,23 @@ struct NloptOptions {
   void validate() const;
 };
 
+/// Where a running solve is, for a progress display (SolverSettings::progress).
+struct SolveProgress {
+  std::string stage;    ///< "phase 1", "phase 2" (barrier), or what the caller set (the α search)
+  int iteration = 0;    ///< iterations of this solve so far
+  double objective = 0.0;  ///< cᵀx at the current point
+  double gap = 0.0;     ///< the barrier's gap bound (NaN where the backend has none)
+  double elapsed_s = 0.0;  ///< since this solve started
+};
+
 struct SolverSettings {
   double tolerance = 1e-8;        ///< backend convergence tolerance (relative where it applies)
   int max_iterations = 3000;
   double time_limit_s = 600.0;    ///< wall-clock limit, honoured by every backend
   bool verbose = false;
+  /// Called once per iteration by the barrier (from the thread that called solve); empty: none.
+  /// It must not throw. The command line prints from it on stderr for long runs.
+  std::function<void(const SolveProgress&)> progress;
   /// Starting point (size num_vars) or empty for the backend's default.
   Vec x0;
   BarrierOptions barrier;  ///< read by the barrier backend only
