@@ -17,6 +17,7 @@
 // This file must never include anything from synth/ (docs/design.md §9).
 
 #include "tsobs/verify/certify.hpp"
+#include "rounding.hpp"
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/format.hpp"
 
@@ -35,86 +36,7 @@
 
 namespace tsobs::verify {
 
-namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-/// Unit roundoff u = 2^-53 of round-to-nearest double arithmetic (Higham's u, Rump's eps).
-constexpr double kU = std::numeric_limits<double>::epsilon() / 2.0;
-/// Smallest positive subnormal: the absolute error of a product in the underflow range is <= η/2.
-constexpr double kEta = std::numeric_limits<double>::denorm_min();
-/// The bounds below are themselves evaluated in floating point (nonnegative sums and products,
-/// at most a few thousand operations, relative error < 1e-12); enlarging them by 1e-6 relative
-/// covers that, so each computed bound is a true upper bound.
-constexpr double kBoundSafety = 1.0 + 1e-6;
-
-/// γ_k = k u / (1 − k u) (Higham 2002, Lemma 3.1).
-double gamma_k(int k) {
-  const double ku = static_cast<double>(k) * kU;
-  return ku / (1.0 - ku);
-}
-
-/// A computed matrix together with an entrywise bound of its distance to the exact one.
-struct Tracked {
-  Mat v;  ///< computed value
-  Mat r;  ///< |exact − v| <= r entrywise
-};
-
-Tracked exact(const Mat& m) { return {m, Mat::Zero(m.rows(), m.cols())}; }
-
-Tracked transpose(const Tracked& x) { return {x.v.transpose(), x.r.transpose()}; }
-
-/// Z = fl(X Y) by explicit dot products (any summation order is covered by the bound).
-/// exact XY − fl(X̂Ŷ) = (X̂Ŷ − fl(X̂Ŷ)) + dX Ŷ + X̂ dY + dX dY, and
-/// |X̂Ŷ − fl(X̂Ŷ)| <= γ_k |X̂||Ŷ| + k η (Higham 2002, Eq. 3.13, plus the underflow term).
-Tracked mul(const Tracked& x, const Tracked& y) {
-  const Eigen::Index rows = x.v.rows(), cols = y.v.cols(), k = x.v.cols();
-  Mat z(rows, cols);
-  for (Eigen::Index i = 0; i < rows; ++i)
-    for (Eigen::Index j = 0; j < cols; ++j) {
-      double s = 0.0;
-      for (Eigen::Index l = 0; l < k; ++l) s += x.v(i, l) * y.v(l, j);
-      z(i, j) = s;
-    }
-  const Mat ax = x.v.cwiseAbs(), ay = y.v.cwiseAbs();
-  Mat r = gamma_k(static_cast<int>(k)) * (ax * ay) + x.r * ay + ax * y.r + x.r * y.r;
-  r.array() += static_cast<double>(k) * kEta;
-  return {z, r};
-}
-
-/// Z = fl(X + sign·Y): |fl(a + b) − (a + b)| <= u |a + b| <= u (|a| + |b|) (additions are exact
-/// in the underflow range, so no η term).
-Tracked add(const Tracked& x, const Tracked& y, double sign = 1.0) {
-  Mat z = x.v + sign * y.v;
-  Mat r = kU * (x.v.cwiseAbs() + y.v.cwiseAbs()) + x.r + y.r;
-  return {z, r};
-}
-
-/// A scalar known up to an error: exact s ∈ [value − err, value + err].
-struct Scalar {
-  double value;
-  double err;
-};
-
-/// Z = fl(ŝ X̂): exact sX − fl(ŝX̂) = (ŝX̂ − fl(ŝX̂)) + ŝ dX + ds X̂ + ds dX.
-Tracked scale(const Scalar& s, const Tracked& x) {
-  Mat z = s.value * x.v;
-  const Mat ax = x.v.cwiseAbs();
-  Mat r = kU * std::abs(s.value) * ax + std::abs(s.value) * x.r + s.err * (ax + x.r);
-  r.array() += kEta;
-  return {z, r};
-}
-
-Tracked block2x2(const Tracked& a, const Tracked& b, const Tracked& c, const Tracked& d) {
-  const Eigen::Index n1 = a.v.rows(), n2 = d.v.rows();
-  Tracked m{Mat(n1 + n2, n1 + n2), Mat(n1 + n2, n1 + n2)};
-  m.v << a.v, b.v, c.v, d.v;
-  m.r << a.r, b.r, c.r, d.r;
-  return m;
-}
-
-double rump_shift_unchecked(const Mat& S, double extra);
-
-}  // namespace
+using namespace detail;
 
 const char* to_string(Verdict v) {
   switch (v) {
@@ -130,78 +52,6 @@ void CertifySettings::validate() const {
     throw std::invalid_argument("random_combinations must be >= 0, got " + std::to_string(random_combinations));
   if (!std::isfinite(margin_factor) || margin_factor < 1.0)
     throw std::invalid_argument("margin_factor must be finite and >= 1, got " + fmt(margin_factor, 3));
-}
-
-// ---------------------------------------------------------------------------------------------
-// Rump's test.
-//
-// Let S be symmetric n × n (floating-point entries), c >= 0, S̃ = fl(S − cI) (only the diagonal
-// changes: s̃_ii = (s_ii − c)(1 + δ_i), |δ_i| <= u), and suppose the floating-point Cholesky of S̃
-// runs to completion with positive pivots, giving a nonsingular upper triangular R̃. Then
-//   (a) S̃ + ΔS = R̃ᵀR̃ ≻ 0 with |ΔS| <= γ_{n+1} |R̃ᵀ||R̃|  (Demmel 1989; Higham 2002, Thm 10.3).
-//   (b) (|R̃ᵀ||R̃|)_ij <= ρ_i ρ_j with ρ_i = ‖R̃(:, i)‖ (Cauchy–Schwarz), and
-//       ρ_i² = (R̃ᵀR̃)_ii = s̃_ii + ΔS_ii <= s̃_ii + γ_{n+1} ρ_i², so ρ_i² <= s̃_ii / (1 − γ_{n+1}).
-//   (c) ‖ΔS‖₂ <= ‖ |ΔS| ‖₂ <= γ_{n+1} ‖ρρᵀ‖₂ = γ_{n+1} Σρ_i² <= γ_{n+1}/(1 − γ_{n+1}) · tr(S̃),
-//       and tr(S̃) <= (1 + u) tr(S) because 0 < s̃_ii <= (s_ii − c)(1 + u) <= s_ii(1 + u).
-//   (d) λ_min(S̃) > −‖ΔS‖₂ by (a); S = S̃ + cI − D with |D_ii| = |s̃_ii − (s_ii − c)| <= u·max_i s_ii,
-//       hence λ_min(S) > c − γ_{n+1}/(1 − γ_{n+1})·(1 + u)·tr(S) − u·max_i s_ii.
-// This is Rump's Theorem (BIT 2006): c >= γ_{n+1}/(1 − γ_{n+1})·tr(S) plus small terms proves S ≻ 0.
-// Underflow breaks (a); Rump adds an absolute term of the form 4(n+1)(2(n+2) + max s_ii)·η,
-// which we add as well (it is ~1e-320, irrelevant unless the data are tiny).
-// If the exact matrix of interest is S_true with ‖S_true − S‖₂ <= extra, λ_min(S_true) >=
-// λ_min(S) − extra, so the shift is enlarged by `extra`.
-// The trace is summed in floating point: tr(S) <= fl(tr S)/(1 − γ_n) for a positive diagonal.
-// ---------------------------------------------------------------------------------------------
-namespace {
-
-double rump_shift_unchecked(const Mat& S, double extra) {
-  const int n = static_cast<int>(S.rows());
-  double tr = 0.0, dmax = 0.0;
-  for (int i = 0; i < n; ++i) {
-    tr += S(i, i);
-    dmax = std::max(dmax, S(i, i));
-  }
-  tr /= (1.0 - gamma_k(n));
-  const double g = gamma_k(n + 1);
-  const double c = g / (1.0 - g) * (1.0 + kU) * tr + kU * dmax +
-                   4.0 * (n + 1) * (2.0 * (n + 2) + dmax) * kEta + extra;
-  return c * kBoundSafety;
-}
-
-/// Floating-point Cholesky (right-looking, no pivoting). True when every pivot is positive
-/// and finite, i.e. the factorisation ran to completion.
-bool cholesky_completes(Mat S) {
-  const Eigen::Index n = S.rows();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const double pivot = S(k, k);
-    if (!(pivot > 0.0) || !std::isfinite(pivot)) return false;
-    const double rkk = std::sqrt(pivot);
-    for (Eigen::Index j = k + 1; j < n; ++j) S(k, j) /= rkk;
-    for (Eigen::Index i = k + 1; i < n; ++i)
-      for (Eigen::Index j = i; j < n; ++j) S(i, j) -= S(k, i) * S(k, j);
-  }
-  return true;
-}
-
-}  // namespace
-
-double prove_positive_definite(const Mat& S, double extra_error_bound) {
-  if (S.rows() != S.cols() || S.rows() == 0)
-    throw std::invalid_argument("prove_positive_definite: S must be square and non-empty, got " +
-                                std::to_string(S.rows()) + "x" + std::to_string(S.cols()));
-  if (!std::isfinite(extra_error_bound) || extra_error_bound < 0.0)
-    throw std::invalid_argument("prove_positive_definite: extra_error_bound must be finite and >= 0, got " +
-                                fmt(extra_error_bound, 3));
-  if (!S.allFinite()) return -1.0;
-  // Exact symmetry is required: the theorem is about a symmetric S (and Cholesky reads one triangle).
-  if (S != S.transpose()) return -1.0;
-  for (Eigen::Index i = 0; i < S.rows(); ++i)
-    if (!(S(i, i) > 0.0)) return -1.0;  // a PD matrix has a positive diagonal
-  const double c = rump_shift_unchecked(S, extra_error_bound);
-  if (!std::isfinite(c)) return -1.0;
-  Mat shifted = S;
-  for (Eigen::Index i = 0; i < S.rows(); ++i) shifted(i, i) -= c;  // fl(S − cI)
-  return cholesky_completes(shifted) ? c : -1.0;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -420,26 +270,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
   out.proof_bound = 0.0;
   const BlockCheck* worst = nullptr;
   bool all_proved = true;
-  for (const BuiltBlock& b : built) {
-    BlockCheck bc;
-    bc.name = b.name;
-    const Mat& M = b.m.v;
-    if (M.allFinite() && b.m.r.allFinite()) {
-      bc.lambda_max = Eigen::SelfAdjointEigenSolver<Mat>(M, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
-      const double construction = b.m.r.norm() * kBoundSafety;  // ‖E‖₂ <= ‖R‖_F
-      const Mat negM = -M;
-      const double c = prove_positive_definite(negM, construction);
-      bc.proved = c >= 0.0;
-      bool diag_positive = true;
-      for (Eigen::Index k = 0; k < negM.rows(); ++k) diag_positive = diag_positive && negM(k, k) > 0.0;
-      bc.proof_bound = bc.proved ? c : (diag_positive ? rump_shift_unchecked(negM, construction) : construction);
-    } else {
-      bc.lambda_max = kNaN;
-      bc.proof_bound = std::numeric_limits<double>::infinity();
-      bc.proved = false;
-    }
-    out.blocks.push_back(bc);
-  }
+  for (const BuiltBlock& b : built) out.blocks.push_back(check_negative_definite(b.name, b.m));
   bool all_beyond = true;  // every block's own −λ_max beyond margin_factor × its own proof bound
   for (const BlockCheck& bc : out.blocks) {
     // A non-finite block counts as margin −∞.
@@ -588,6 +419,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
         req = *model.beta_required_structured;
         src = "model, structured bound";
       }
+      out.beta_required = req;
       if (std::isnan(req)) {
         out.covers_observer = false;
         out.guarantee = "tolerable beta* = " + fmt(gains.beta, 3) +

@@ -9,6 +9,7 @@
 #include "tsobs/model/ts_model.hpp"
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -48,6 +49,9 @@ struct Certificate {
   /// `nominal` with unmeasured premises, or β* < β_req; `guarantee` says why.
   bool covers_observer = false;
   std::string guarantee;
+  /// The certified required β the guarantee compared β* with (lipschitz, structured; NaN when
+  /// none is known or the condition has no β).
+  double beta_required = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Certifies a gains file against a model. Throws GainsFileError when the gains file does not
