@@ -177,7 +177,11 @@ Vec TSModel::premise_values(const Vec& x) const {
     if (premises[j].coeffs.size() != n())
       throw std::logic_error("premises[" + std::to_string(j) + "] ('" + premises[j].name +
                              "'): not linear in the state and the model has no plant to compute it");
-    q(j) = premises[j].coeffs.dot(x);
+    // Summed left to right (not Eigen's dot, whose order depends on the vector width): the C
+    // code of a generated observer (export-c) repeats these operations bit for bit.
+    double s = 0.0;
+    for (Eigen::Index a = 0; a < n(); ++a) s += premises[j].coeffs(a) * x(a);
+    q(j) = s;
   }
   return q;
 }
@@ -215,8 +219,16 @@ Vec TSModel::ts_rhs(const Vec& x, const Vec& u) const {
     throw std::invalid_argument("u: has " + std::to_string(u.size()) + " entries, the model has " + std::to_string(m()) + " inputs");
   const Vec h = memberships(premise_values(x));
   Vec dx = Vec::Zero(n());
-  for (int i = 0; i < rules(); ++i)
-    if (h(i) != 0.0) dx += h(i) * (A[i] * x + B[i] * u);
+  // Explicit sums in a fixed order, as the generated C code of a dmvt observer repeats them.
+  for (int i = 0; i < rules(); ++i) {
+    if (h(i) == 0.0) continue;
+    for (Eigen::Index a = 0; a < n(); ++a) {
+      double v = 0.0;
+      for (Eigen::Index l = 0; l < n(); ++l) v += A[i](a, l) * x(l);
+      for (Eigen::Index l = 0; l < m(); ++l) v += B[i](a, l) * u(l);
+      dx(a) += h(i) * v;
+    }
+  }
   return dx;
 }
 

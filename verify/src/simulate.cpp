@@ -3,6 +3,7 @@
 // Monte Carlo over initial errors. Depends on model/ only (never synth/).
 
 #include "tsobs/verify/simulate.hpp"
+#include "tsobs/verify/observer.hpp"
 #include "tsobs/model/format.hpp"
 
 #include "tsobs/model/gains_file.hpp"
@@ -234,36 +235,8 @@ Vec relative_error_eq37(const std::vector<Vec>& x, const std::vector<Vec>& xhat)
 
 namespace {
 
-enum class ObserverForm { Fuzzy, CommonGainNonlinear };
-
 struct Dynamics {
-  const TSModel& model;
-  const GainsFile& gains;
-  ObserverForm form;
   std::function<Vec(const Vec&, const Vec&)> plant;  // x' = f(x, u)
-
-  Vec memberships_at(const Vec& x) const {
-    if (model.rules() == 1) return Vec::Ones(1);
-    return model.memberships(model.premise_values(x));  // clipped to the premise bounds
-  }
-  const Mat& gain(int i) const { return gains.common_gain ? gains.G[0] : gains.G[static_cast<std::size_t>(i)]; }
-
-  /// C⁺ when the premises are measured (then they are evaluated on x̂ + C⁺(y − Cx̂), whose
-  /// output is y exactly, so ẑ = z); empty otherwise (premises on the estimate, Eq 30).
-  Mat C_pinv;
-
-  Vec observer(const Vec& xhat, const Vec& u, const Vec& y) const {
-    const Vec innovation = y - model.C * xhat;
-    if (form == ObserverForm::CommonGainNonlinear) return plant(xhat, u) + gains.G[0] * innovation;
-    const Vec h = C_pinv.size() ? memberships_at(xhat + C_pinv * innovation) : memberships_at(xhat);
-    Vec d = Vec::Zero(xhat.size());
-    for (int i = 0; i < model.rules(); ++i) {
-      if (h(i) == 0.0) continue;
-      d += h(i) * (model.A[static_cast<std::size_t>(i)] * xhat + model.B[static_cast<std::size_t>(i)] * u +
-                   gain(i) * innovation);
-    }
-    return d;
-  }
 };
 
 bool linear_premises(const TSModel& m) {
@@ -287,9 +260,7 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
   s.validate(n);
   gains.validate(n, model.p(), model.rules());
 
-  Dynamics dyn{model, gains, ObserverForm::Fuzzy, {}, {}};
-  if (model.rules() > 1 && model.premises_measured())
-    dyn.C_pinv = Eigen::CompleteOrthogonalDecomposition<Mat>(model.C).pseudoInverse();
+  Dynamics dyn;
   if (model.plant) {
     auto pl = model.plant;
     if (pl->states() != n || pl->inputs() != m)
@@ -307,20 +278,7 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
     throw std::invalid_argument("model: '" + model.name +
                                 "' has no plant and premises that are not linear in the state; nothing to simulate");
   }
-  // The DMVT observer copies the nonlinear plant: x̂' = f(x̂, u) + G(y − ŷ).
-  if (gains.condition == "dmvt") {
-    if (!gains.common_gain || gains.G.size() != 1)
-      throw std::invalid_argument("gains: dmvt needs one common gain, got " + std::to_string(gains.G.size()));
-    dyn.form = ObserverForm::CommonGainNonlinear;
-  }
-  for (std::size_t i = 0; i < gains.G.size(); ++i)
-    if (gains.G[i].rows() != n || gains.G[i].cols() != model.p())
-      throw std::invalid_argument("gains.G[" + std::to_string(i) + "]: is " + std::to_string(gains.G[i].rows()) + "x" +
-                                  std::to_string(gains.G[i].cols()) + ", expected " + std::to_string(n) + "x" +
-                                  std::to_string(model.p()));
-  if (!gains.common_gain && static_cast<int>(gains.G.size()) != model.rules())
-    throw std::invalid_argument("gains.G: " + std::to_string(gains.G.size()) + " gains for " +
-                                std::to_string(model.rules()) + " rules");
+  const Observer observer(model, gains);  // observer.hpp: Eq 30, measured premises, dmvt
 
   std::function<Vec(double)> input = s.input;
   if (!input) input = [m](double t) { return Vec::Constant(m, std::sin(std::numbers::pi * t)); };  // paper: u = sin(πt)
@@ -337,7 +295,7 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
     const Vec x = z.head(n), xh = z.tail(n);
     const Vec u = input(t);
     Vec d(2 * n);
-    d << dyn.plant(x, u), dyn.observer(xh, u, model.C * x);
+    d << dyn.plant(x, u), observer.rhs(xh, u, model.C * x);
     return d;
   };
   auto stop = [n](double, const Vec& z) {
