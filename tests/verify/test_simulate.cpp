@@ -342,7 +342,8 @@ TEST_CASE("write_csv and plot_png", "[unit][simulate][output]") {
   std::ifstream f(csv);
   std::string header;
   std::getline(f, header);
-  CHECK(header == "t,x1,x2,x1_hat,x2_hat,e_x1,e_x2");
+  // The log columns u_NAME, y_NAME last: every simulation CSV is a log `estimate` replays.
+  CHECK(header == "t,x1,x2,x1_hat,x2_hat,e_x1,e_x2,u_u1,y_y1");
   std::size_t lines = 1;
   for (std::string line; std::getline(f, line);) ++lines;
   CHECK(lines == r.t.size() + 1);

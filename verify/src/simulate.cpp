@@ -4,6 +4,8 @@
 
 #include "tsobs/verify/simulate.hpp"
 #include "tsobs/verify/observer.hpp"
+#include "sampled.hpp"
+#include "tsobs/verify/log_csv.hpp"
 #include "tsobs/model/format.hpp"
 
 #include "tsobs/model/gains_file.hpp"
@@ -215,6 +217,11 @@ void SimulationSettings::validate(int n) const {
     throw std::invalid_argument("error0 has " + std::to_string(error0.size()) + " entries, the model has " +
                                 std::to_string(n) + " states");
   if (!error0.allFinite()) throw std::invalid_argument("error0 has non-finite entries");
+  if (sample_time != 0.0) {
+    validate_sample_time(sample_time);
+    if (sample_time > t_end || t_end / sample_time > 1e8)
+      throw std::invalid_argument("sample_time: must be <= t_end with at most 1e8 periods, got " + fmt(sample_time, 4));
+  }
 }
 
 Vec relative_error_eq37(const std::vector<Vec>& x, const std::vector<Vec>& xhat) {
@@ -303,24 +310,31 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
   };
 
   std::vector<double> samples;
-  const long K = static_cast<long>(std::floor(s.t_end / s.output_dt * (1.0 + 1e-12)));
-  for (long k = 0; k <= K; ++k) samples.push_back(std::min(static_cast<double>(k) * s.output_dt, s.t_end));
+  const double dt = s.sample_time > 0.0 ? s.sample_time : s.output_dt;
+  const long K = static_cast<long>(std::floor(s.t_end / dt * (1.0 + 1e-12)));
+  for (long k = 0; k <= K; ++k) samples.push_back(std::min(static_cast<double>(k) * dt, s.t_end));
   if (samples.back() < s.t_end * (1.0 - 1e-12)) samples.push_back(s.t_end);
 
   OdeSettings os;
   os.rel_tol = s.rel_tol;
   os.abs_tol = s.abs_tol;
   os.max_step = s.max_step;
-  const OdeResult ode = integrate_dopri45(rhs, 0.0, y0, samples, os, stop);
+  const OdeResult ode =
+      s.sample_time > 0.0
+          ? detail::integrate_sampled(dyn.plant, DiscreteObserver(model, gains, s.sample_time, s.method), input, y0,
+                                      samples, os, stop)
+          : integrate_dopri45(rhs, 0.0, y0, samples, os, stop);
 
   SimulationResult r;
   r.steps = ode.steps;
   r.rejected_steps = ode.rejected_steps;
   r.finite = ode.finite && ode.completed;
   r.t = ode.t;
-  for (const Vec& z : ode.y) {
-    r.x.push_back(z.head(n));
-    r.xhat.push_back(z.tail(n));
+  for (std::size_t k = 0; k < ode.y.size(); ++k) {
+    r.x.push_back(ode.y[k].head(n));
+    r.xhat.push_back(ode.y[k].tail(n));
+    r.u.push_back(input(r.t[k]));
+    r.y.push_back(model.C * r.x.back());
   }
   r.certified_alpha = gains.alpha;
   r.cond_P = cond_of(gains.P);
@@ -410,6 +424,10 @@ void write_csv(const std::string& path, const TSModel& model, const SimulationRe
   for (const auto& s : model.states) text += "," + s;
   for (const auto& s : model.states) text += "," + s + "_hat";
   for (const auto& s : model.states) text += ",e_" + s;
+  // The log columns of `tsobs estimate` (log_csv.hpp), at round-trip precision so that a replay
+  // sees the doubles the simulated observer saw.
+  const bool log_columns = r.u.size() == r.t.size() && r.y.size() == r.t.size();
+  if (log_columns) text += log_csv_header_suffix(model);
   text += "\n";
   char buf[64];
   for (std::size_t k = 0; k < r.t.size(); ++k) {
@@ -430,6 +448,7 @@ void write_csv(const std::string& path, const TSModel& model, const SimulationRe
       std::snprintf(buf, sizeof buf, ",%.10g", r.x[k](i) - r.xhat[k](i));
       text += buf;
     }
+    if (log_columns) text += log_csv_row_suffix(r.u[k], r.y[k]);
     text += "\n";
   }
   write_text_file_atomic(path, text);

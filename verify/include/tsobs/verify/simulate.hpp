@@ -3,6 +3,7 @@
 
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/ts_model.hpp"
+#include "tsobs/verify/discrete_observer.hpp"
 
 #include <cstdint>
 #include <functional>
@@ -24,13 +25,20 @@ struct SimulationSettings {
   Vec error0;
   /// Input u(t); default sin(πt) on every input (the paper's test input).
   std::function<Vec(double)> input;
+  /// Sample period T [s] of the discrete observer (docs/design.md §12); 0: the continuous observer.
+  /// When > 0 the plant runs in continuous time with u held over each period, the observer is
+  /// the discrete map (discrete_observer.hpp), and the samples are t = kT (output_dt is unused).
+  double sample_time = 0.0;
+  DiscreteMethod method = DiscreteMethod::Euler;  ///< discretisation of the observer (sample_time > 0)
   void validate(int n) const;
 };
 
 struct SimulationResult {
   std::string message = "simulate() was not called.";
   std::vector<double> t;
-  std::vector<Vec> x, xhat;           ///< sampled at output_dt
+  std::vector<Vec> x, xhat;           ///< sampled at output_dt (the sample period T when discrete)
+  /// The input and the measured output y = Cx at each sample: the log that `tsobs estimate` replays.
+  std::vector<Vec> u, y;
   Vec relative_error;                 ///< Eq 37 per state: ‖x_i − x̂_i‖₂ / ‖x_i‖₂ over the horizon
   Vec final_error;                    ///< |e_i(t_end)|
   Vec rms_error;                      ///< per state
