@@ -61,6 +61,7 @@ endif()
 add_subdirectory(model)
 add_subdirectory(synth)
 add_subdirectory(verify)
+add_subdirectory(codegen)
 add_subdirectory(pipeline)
 add_subdirectory(cli)
 

@@ -5,7 +5,7 @@ include(Catch)
 add_library(tsobs_catch_main STATIC catch_main.cpp)
 target_link_libraries(tsobs_catch_main PUBLIC Catch2::Catch2)
 
-foreach(area model synth verify pipeline)
+foreach(area model synth verify pipeline codegen)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp)
   if(_srcs)
     add_executable(test_${area} ${_srcs})

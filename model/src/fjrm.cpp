@@ -184,6 +184,44 @@ Vec FjrmPlant::premises(const Vec& x) const {
   return q;
 }
 
+// The C twin of deflection(), z(), joint_torque(), premises() and f() above: the same
+// expressions, parenthesised as C++ evaluates them, with the parameters as exact literals. A change
+// there is a change here (the export-c test compares the two bit for bit).
+std::optional<PlantCSource> FjrmPlant::c_source(const CCode& code) const {
+  const FjrmParams& p = params_;
+  auto L = [&](double v) { return code.literal(v); };
+  const std::string R = "const " + code.real() + " ";
+  const bool full = coords_ == FjrmCoordinates::Full;
+  const std::string d = R + "d = " + (full ? "x[0] - x[1]" : "x[0]") + ";\n";
+  PlantCSource out;
+  out.premises = "  " + d + "  " + R + "zv = " + L(p.k1) + " + " + L(p.k2) + " * " + code.fn("fabs") + "(d) + " + L(p.k3) +
+                 " * d * d;\n";
+  if (premise_set_ == FjrmPremises::Z2) {
+    out.premises += "  q[0] = zv;\n";
+  } else {
+    out.premises += "  q[0] = -zv / " + L(p.Jm) + ";\n  q[1] = zv / " + L(p.Jm) + ";\n  q[2] = zv / " + L(p.Jg) +
+                    ";\n  q[3] = -(zv + " + L(p.Ka) + ") / " + L(p.Jg) + ";\n";
+  }
+  const int w = full ? 3 : 2;  // index of ω_m
+  std::string f = "  " + d + "  " + R + "tg = " + L(p.k1) + " * d + " + L(p.k2) + " * d * " + code.fn("fabs") + "(d) + " +
+                  L(p.k3) + " * d * d * d;\n";
+  f += "  " + R + "w_m = x[" + std::to_string(w) + "], w_g = x[" + std::to_string(w + 1) + "], w_a = x[" +
+       std::to_string(w + 2) + "];\n";
+  f += "  " + R + "tau_a = " + L(p.Ka) + " * " + (full ? "(x[1] - x[2])" : "x[1]") + ";\n";
+  if (full) {
+    f += "  dx[0] = w_m;\n  dx[1] = w_g;\n  dx[2] = w_a;\n";
+  } else {
+    f += "  dx[0] = w_m - w_g;\n  dx[1] = w_g - w_a;\n";
+  }
+  f += "  dx[" + std::to_string(w) + "] = (u[0] - tg - " + L(p.Dg) + " * (w_m - w_g) - " + L(p.Fv) + " * w_m) / " + L(p.Jm) +
+       ";\n";
+  f += "  dx[" + std::to_string(w + 1) + "] = (tg + " + L(p.Dg) + " * (w_m - w_g) - " + L(p.Da) + " * (w_g - w_a) - tau_a) / " +
+       L(p.Jg) + ";\n";
+  f += "  dx[" + std::to_string(w + 2) + "] = (tau_a + " + L(p.Da) + " * (w_g - w_a)) / " + L(p.Ja) + ";\n";
+  out.f = f;
+  return out;
+}
+
 TSModel make_fjrm_model(const FjrmOptions& o) {
   o.params.validate();
   validate_domain(o.domain);

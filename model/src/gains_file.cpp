@@ -307,7 +307,12 @@ GainsFile load_gains_file(const std::string& path) {
   }
 }
 
-void write_text_file_atomic(const std::string& path, const std::string& text) {
+namespace {
+
+/// Writes `text` to a fresh temporary file beside `path` (same directory, so that rename() is
+/// atomic), fsyncs and closes it, and returns its name. On failure nothing is left behind and a
+/// std::runtime_error names `path`. The caller holds the termination signals.
+std::string write_temp_beside(const std::string& path, const std::string& text) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   const std::string base = target.filename().string();
@@ -322,12 +327,10 @@ void write_text_file_atomic(const std::string& path, const std::string& text) {
   if (::stat(path.c_str(), &target_st) == 0 && S_ISDIR(target_st.st_mode))
     throw std::runtime_error(path + ": is a directory, not a file name; nothing written");
 
-  // Temp file in the target's directory, so that rename() is atomic (same file system). O_EXCL
-  // with a random name: never reuses someone else's file; mode 0666 lets the umask apply.
+  // O_EXCL with a random name: never reuses someone else's file; mode 0666 lets the umask apply.
   std::random_device rd;
   std::string tmp;
   int fd = -1;
-  const DeferTerminationSignals defer;  // from here until the temp file is renamed or removed
   for (int attempt = 0; attempt < 64 && fd < 0; ++attempt) {
     char suffix[32];
     std::snprintf(suffix, sizeof suffix, ".tmp-%08x%08x", rd(), rd());
@@ -365,13 +368,89 @@ void write_text_file_atomic(const std::string& path, const std::string& text) {
   const int fd_closed = fd;
   fd = -1;
   if (::close(fd_closed) != 0) throw abandon("cannot close " + tmp);
-  if (::rename(tmp.c_str(), path.c_str()) != 0) throw abandon("cannot rename " + tmp + " to the target");
-  // Make the rename itself durable. Best effort: the new file is in place whatever happens here.
+  return tmp;
+}
+
+/// Makes the renames into `path`'s directory durable. Best effort: the files are in place
+/// whatever happens here.
+void sync_directory_of(const std::string& path) {
+  const std::filesystem::path target(path);
+  const std::filesystem::path dir = target.parent_path().empty() ? std::filesystem::path(".") : target.parent_path();
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
     (void)::fsync(dfd);
     ::close(dfd);
   }
+}
+
+}  // namespace
+
+void write_text_file_atomic(const std::string& path, const std::string& text) {
+  const DeferTerminationSignals defer;  // from here until the temp file is renamed or removed
+  const std::string tmp = write_temp_beside(path, text);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    throw std::runtime_error(path + ": cannot rename " + tmp + " to the target (" + why +
+                             "); the existing file, if any, is untouched");
+  }
+  sync_directory_of(path);
+}
+
+void write_text_files_atomic(const std::vector<std::pair<std::string, std::string>>& files) {
+  const DeferTerminationSignals defer;  // from the first temp file until every one is renamed or removed
+  std::vector<std::string> temps, backups;
+  auto remove_all = [](const std::vector<std::string>& names) {
+    for (const auto& f : names)
+      if (!f.empty()) ::unlink(f.c_str());
+  };
+  try {
+    for (const auto& [path, text] : files) temps.push_back(write_temp_beside(path, text));
+  } catch (...) {
+    remove_all(temps);
+    throw;
+  }
+  // An existing target keeps a hard link under a temporary name until every rename succeeded,
+  // so that a failed rename can put the earlier targets back.
+  std::random_device rd;
+  for (const auto& [path, text] : files) {
+    std::string backup;
+    struct stat st{};
+    if (::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode)) {
+      char suffix[32];
+      std::snprintf(suffix, sizeof suffix, ".bak-%08x%08x", rd(), rd());
+      const std::filesystem::path target(path);
+      backup = (target.parent_path() / ("." + target.filename().string() + suffix)).string();
+      if (::link(path.c_str(), backup.c_str()) != 0) {
+        const std::string why = std::strerror(errno);
+        remove_all(temps);
+        remove_all(backups);
+        throw std::runtime_error(path + ": cannot keep the existing file while the others are written (" + why +
+                                 "); nothing written");
+      }
+    }
+    backups.push_back(backup);
+  }
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    if (::rename(temps[k].c_str(), files[k].first.c_str()) == 0) {
+      temps[k].clear();
+      continue;
+    }
+    const std::string why = std::strerror(errno);
+    for (std::size_t j = 0; j < k; ++j) {  // undo the targets already replaced
+      if (!backups[j].empty()) {
+        if (::rename(backups[j].c_str(), files[j].first.c_str()) == 0) backups[j].clear();
+      } else {
+        ::unlink(files[j].first.c_str());
+      }
+    }
+    remove_all(temps);
+    remove_all(backups);
+    throw std::runtime_error(files[k].first + ": cannot rename " + temps[k] + " to the target (" + why +
+                             "); none of the files was replaced");
+  }
+  remove_all(backups);
+  for (const auto& f : files) sync_directory_of(f.first);
 }
 
 void write_gains_file_atomic(const std::string& path, const GainsFile& g) {

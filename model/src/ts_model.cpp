@@ -88,6 +88,17 @@ class LinearPremiseTsPlant final : public Plant {
   int inputs() const override { return model_.m(); }
   Vec f(const Vec& x, const Vec& u) const override { return model_.ts_rhs(x, u); }
   Vec premises(const Vec& x) const override { return model_.premise_values(x); }
+  // q_j = Σ_a coeffs_j(a)·x(a), summed as premise_values sums it; f is the T-S model itself.
+  std::optional<PlantCSource> c_source(const CCode& code) const override {
+    PlantCSource out;
+    for (std::size_t j = 0; j < model_.premises.size(); ++j) {
+      out.premises += "  {\n    " + code.real() + " s = " + code.literal(0.0) + ";\n";
+      for (Eigen::Index a = 0; a < model_.n(); ++a)
+        out.premises += "    s += " + code.literal(model_.premises[j].coeffs(a)) + " * x[" + std::to_string(a) + "];\n";
+      out.premises += "    q[" + std::to_string(j) + "] = s;\n  }\n";
+    }
+    return out;
+  }
 
   // Analytic Jacobian of f = Σ_i h_i(Q(x)) (A_i x + B_i u), h_i = Π_j L(b_ij, Q_j):
   //   ∂f/∂x = Σ_i h_i A_i + Σ_j g_j coeffs_jᵀ,  g_j = Σ_i (A_i x + B_i u) ∂h_i/∂Q_j,

@@ -58,6 +58,8 @@ class FjrmPlant final : public Plant {
   Vec f(const Vec& x, const Vec& u) const override;
   Mat jacobian(const Vec& x, const Vec& u) const override;
   Vec premises(const Vec& x) const override;
+  /// premises() and f() in C, the same expressions in the same order (docs/design.md §12).
+  std::optional<PlantCSource> c_source(const CCode& code) const override;
 
   /// z(d) = k1 + k2|d| + k3 d².
   double z(double d) const;

@@ -9,6 +9,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace tsobs {
@@ -60,5 +61,9 @@ GainsFile load_gains_file(const std::string& path);
 void write_gains_file_atomic(const std::string& path, const GainsFile& g);
 /// Atomic write of any text file (same guarantees).
 void write_text_file_atomic(const std::string& path, const std::string& text);
+/// Several files (path, text), all or none: every temporary file is written and synced first,
+/// then they are renamed in order; if a rename fails, the targets already replaced get their
+/// previous content back (or are removed when they did not exist) and std::runtime_error is thrown.
+void write_text_files_atomic(const std::vector<std::pair<std::string, std::string>>& files);
 
 }  // namespace tsobs

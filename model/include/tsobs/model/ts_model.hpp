@@ -8,6 +8,8 @@
 // design domain, and optionally a nonlinear plant (for simulation, the β bound and the DMVT
 // Jacobian vertices). Nothing in it caches solver state.
 
+#include "tsobs/model/c_code.hpp"
+
 #include <Eigen/Dense>
 
 #include <memory>
@@ -59,6 +61,13 @@ class Plant {
   virtual Mat jacobian(const Vec& x, const Vec& u) const = 0;
   /// Values of the T-S model's premise variables at x (same order as TSModel::premises).
   virtual Vec premises(const Vec& x) const = 0;
+  /// premises() and f() as C99 statements for generated observers (tsobs export-c,
+  /// docs/design.md §12), repeating their arithmetic operation by operation. nullopt (the
+  /// default): the plant cannot be written as C, and export-c refuses it.
+  virtual std::optional<PlantCSource> c_source(const CCode& code) const {
+    (void)code;
+    return std::nullopt;
+  }
 };
 
 struct TSModel {
