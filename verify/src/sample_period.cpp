@@ -321,8 +321,10 @@ void state_coverage(const Problem& pb, DiscreteMethod method, SamplePeriodCertif
     case ObserverCoverage::MeasuredPremises:
       out.covers_observer = cont.covers_observer;
       out.guarantee = cont.covers_observer
-                          ? "the premises are measured (the held output fixes them at every stage), so the discrete "
-                            "map covers the observer: " + err
+                          ? std::string("the premises are measured (") +
+                                (method == DiscreteMethod::Rk4 ? "the held output fixes them at every stage"
+                                                               : "z^ = z at the samples") +
+                                "), so the discrete map covers the observer: " + err
                           : "certifies the discrete local error dynamics e_{k+1} = M(z^) e_k only: the premises depend "
                             "on unmeasured states and their mismatch is not covered (as for the continuous nominal "
                             "condition)";
