@@ -16,6 +16,7 @@
 #include "commands.hpp"
 #include "design_options.hpp"
 #include "print.hpp"
+#include "sample_period_report.hpp"
 
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/gains_file.hpp"
@@ -49,6 +50,7 @@ struct DesignCommand {
   std::uint64_t seed = 1;
   std::string formulation = "full";
   std::string scale_states = "none";
+  SampleTimeOptions sampling;  ///< --sample-time: certify the verified design's discrete observer too
 };
 
 void print_certificate(std::ostream& os, const InfeasibilityCertificate& cert, bool vertices) {
@@ -272,12 +274,26 @@ int run_design(const DesignCommand& o) {
       }
     }
   }
+  // The discrete observer of the verified design (docs/design.md §12): the conditions are
+  // continuous-time, so the sample period is certified after the design, not designed for.
+  bool sampled_ok = true;
+  if (o.sampling.sample_time && r.verified()) {
+    const SamplePeriodReport sp = run_sample_period(model, *r.gains, *o.sampling.sample_time, method_of(o.sampling));
+    print_sample_period(rep, sp);
+    j.update(sample_period_json(sp));
+    sampled_ok = sp.at.verdict == verify::Verdict::Verified;
+  } else if (o.sampling.sample_time) {
+    rep << "Sample period: not certified (the design is not verified)\n";
+    j["sample_time_verdict"] = verify::to_string(verify::Verdict::Inconclusive);
+    j["max_sample_time"] = nullptr;
+    sampled_ok = false;
+  }
   j["verdict"] = verify::to_string(r.verdict);
   j["observer_proved"] = r.observer_proved;
   j["time_s"] = r.timings.total_s;
   if (o.json) std::cout << j.dump(2) << "\n"; else std::cout << rep.str();
   if (!o.report_path.empty()) write_text_file_atomic(o.report_path, rep.str());
-  return r.verified() ? kExitOk : kExitNotVerified;
+  return r.verified() && sampled_ok ? kExitOk : kExitNotVerified;
 }
 
 struct ExportCommand {
@@ -325,6 +341,9 @@ Runner add_design(CLI::App& app) {
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
+  add_sample_time_options(app, o->sampling,
+                          "Also certify the verified design's discrete observer at this sample period [s] and report "
+                          "the largest certified period (docs/design.md §12); exit 0 needs both verified");
   return [o] { return run_design(*o); };
 }
 

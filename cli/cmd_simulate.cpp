@@ -4,6 +4,7 @@
 #include "commands.hpp"
 #include "design_options.hpp"
 #include "print.hpp"
+#include "sample_period_report.hpp"
 
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
@@ -14,6 +15,7 @@
 #include <cmath>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 namespace tsobs::cli {
 namespace {
@@ -26,6 +28,7 @@ struct SimulateOptions {
   double mc_scale = 0.5;
   std::uint64_t seed = 1;
   bool json = false;
+  SampleTimeOptions sampling;  ///< --sample-time: the discrete observer (docs/design.md §12)
 };
 
 Vec to_vec(const std::vector<double>& v, int n, const char* flag) {
@@ -59,6 +62,10 @@ int run_simulate(const SimulateOptions& o) {
   s.t_end = o.t_end;
   s.x0 = to_vec(o.x0, model.n(), "--x0");
   s.error0 = to_vec(o.error0, model.n(), "--error0");
+  if (o.sampling.sample_time) {
+    s.sample_time = *o.sampling.sample_time;
+    s.method = method_of(o.sampling);
+  }
   s.validate(model.n());
   if (o.monte_carlo < 0) throw std::invalid_argument("--monte-carlo: expected N >= 0");
   if (!(o.mc_scale > 0.0) || !std::isfinite(o.mc_scale)) throw std::invalid_argument("--mc-scale: expected a finite number > 0");
@@ -67,11 +74,22 @@ int run_simulate(const SimulateOptions& o) {
   if (!o.plot.empty()) check_output_path(o.plot, "--plot");
   const verify::SimulationResult r = verify::simulate(model, g, s);
   if (!o.csv.empty()) verify::write_csv(o.csv, model, r);
-  if (!o.plot.empty()) verify::plot_png(o.plot, model, r);
+  if (!o.plot.empty()) {
+    // The continuous envelope e^{−αt} does not bound the sampled observer, whose error settles in
+    // the ball of the plant's motion between samples (docs/design.md §12.3): not drawn then.
+    verify::SimulationResult shown = r;
+    if (o.sampling.sample_time) shown.certified_alpha = 0.0;
+    verify::plot_png(o.plot, model, shown);
+  }
   verify::MonteCarloResult mc;
   if (o.monte_carlo > 0) mc = verify::monte_carlo(model, g, s, o.monte_carlo, o.mc_scale, o.seed);
 
   const bool left = std::isfinite(r.time_in_domain) && r.time_in_domain < 1.0;
+  std::ostringstream sampled;
+  nlohmann::json sampled_json;
+  if (o.sampling.sample_time && !r.t.empty())
+    report_sampled_run(sampled, sampled_json, model, g, verify::DiscreteObserver(model, g, s.sample_time, s.method), r.x,
+                       r.xhat, r.u, r.y);
   if (o.json) {
     nlohmann::json j;
     j["finite"] = r.finite;
@@ -90,6 +108,7 @@ int run_simulate(const SimulateOptions& o) {
     if (o.monte_carlo > 0)
       j["monte_carlo"] = {{"runs", mc.runs}, {"converged", mc.converged}, {"share_converged", mc.share_converged},
                           {"worst_final_error", json_number(mc.worst_final_error)}, {"blown_up", mc.blown_up}};
+    j.update(sampled_json);
     std::cout << j.dump(2) << "\n";
   } else {
     std::cout << "Simulation of " << model.name << " with " << o.gains_path << " (condition " << g.condition
@@ -120,6 +139,7 @@ int run_simulate(const SimulateOptions& o) {
       std::cout << "  Monte Carlo: " << mc.converged << " of " << mc.runs << " runs converged (||e(T)|| <= "
                 << fmt(mc.converge_ratio) << " ||e(0)||; e(0) uniform in +-" << fmt(o.mc_scale) << ", seed " << o.seed
                 << "), worst final error " << fmt(mc.worst_final_error, 4) << ", blown up " << mc.blown_up << "\n";
+    std::cout << sampled.str();
     if (!o.csv.empty()) std::cout << "  CSV: " << o.csv << "\n";
     if (!o.plot.empty()) std::cout << "  plot: " << o.plot << "\n";
   }
@@ -141,6 +161,9 @@ Runner add_simulate(CLI::App& app) {
   app.add_option("--mc-scale", o->mc_scale, "Monte Carlo: e(0) uniform in +-scale per state");
   app.add_option("--seed", o->seed, "Monte Carlo seed")->check(integer_at_least("the seed", 0));
   app.add_flag("--json", o->json, "Print one JSON object");
+  add_sample_time_options(app, o->sampling,
+                          "Run the observer as the discrete map of this sample period [s], u and y held over each "
+                          "period (the plant stays continuous, its input held too); one CSV row per sample");
   return [o] { return run_simulate(*o); };
 }
 

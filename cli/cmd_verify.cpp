@@ -1,8 +1,11 @@
-// tsobs verify MODEL GAINS [--json]: the solver-independent certificate of docs/design.md §6.
-// Exit 0 verified, 1 not verified, 2 bad input (another model's gains, corrupt file, ...).
+// tsobs verify MODEL GAINS [--sample-time TS [--method euler|rk4]] [--json]: the solver-independent
+// certificate of docs/design.md §6, and with --sample-time the sample-period certificate of the
+// discrete observer (§12). Exit 0 verified (both, with --sample-time), 1 not verified, 2 bad input
+// (another model's gains, corrupt file, ...).
 #include "commands.hpp"
 #include "design_options.hpp"
 #include "print.hpp"
+#include "sample_period_report.hpp"
 
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
@@ -21,6 +24,7 @@ struct VerifyOptions {
   bool json = false;
   int combinations = 200;
   std::uint64_t seed = 1;
+  SampleTimeOptions sampling;
 };
 
 int run_verify(const VerifyOptions& o) {
@@ -32,6 +36,8 @@ int run_verify(const VerifyOptions& o) {
   cs.validate();
   const verify::Certificate c = verify::certify(model, g, cs);
   const bool proved = c.verdict == verify::Verdict::Verified && c.covers_observer;
+  std::optional<SamplePeriodReport> sp;
+  if (o.sampling.sample_time) sp = run_sample_period(model, g, *o.sampling.sample_time, method_of(o.sampling));
   if (o.json) {
     nlohmann::json j = {{"verdict", verify::to_string(c.verdict)},
                         {"message", c.message},
@@ -48,6 +54,7 @@ int run_verify(const VerifyOptions& o) {
                         {"blocks", nlohmann::json::array()}};
     for (const auto& b : c.blocks)
       j["blocks"].push_back({{"name", b.name}, {"lambda_max", b.lambda_max}, {"proof_bound", b.proof_bound}, {"proved", b.proved}});
+    if (sp) j.update(sample_period_json(*sp));
     std::cout << j.dump(2) << "\n";
   } else {
     std::cout << "Verify " << o.gains_path << " against " << model.name << " (condition " << g.condition << ", "
@@ -62,8 +69,10 @@ int run_verify(const VerifyOptions& o) {
               << ", over random convex combinations = " << fmt(c.max_real_eig_combinations) << "\n";
     std::cout << "Verdict: " << verify::to_string(c.verdict) << " - " << c.message << "\n";
     std::cout << "Observer guarantee: " << (proved ? "PROVED" : "NOT proved") << " - " << c.guarantee << "\n";
+    if (sp) print_sample_period(std::cout, *sp);
   }
-  return c.verdict == verify::Verdict::Verified ? kExitOk : kExitNotVerified;
+  const bool sampled_ok = !sp || sp->at.verdict == verify::Verdict::Verified;
+  return c.verdict == verify::Verdict::Verified && sampled_ok ? kExitOk : kExitNotVerified;
 }
 
 }  // namespace
@@ -75,6 +84,9 @@ Runner add_verify(CLI::App& app) {
   app.add_option("--combinations", o->combinations, "Random convex combinations of the rules to check")
       ->check(integer_at_least("the number of combinations", 0));
   app.add_option("--seed", o->seed, "Seed of the random combinations")->check(integer_at_least("the seed", 0));
+  add_sample_time_options(app, o->sampling,
+                          "Also certify the discrete observer at this sample period [s] (docs/design.md §12) and "
+                          "search the largest certified period");
   return [o] { return run_verify(*o); };
 }
 

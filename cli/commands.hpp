@@ -21,7 +21,8 @@ inline constexpr int kExitInternal = 3;
 /// directory) before any work is done; nothing is created. Throws std::invalid_argument naming `flag`.
 void check_output_path(const std::string& path, const char* flag);
 
-/// The positional MODEL and GAINS arguments of the commands that read a design (verify, simulate).
+/// The positional MODEL and GAINS arguments of the commands that read a design (verify, simulate,
+/// estimate, export-c).
 void add_model_and_gains(CLI::App& app, std::string& model_path, std::string& gains_path);
 
 /// Each subcommand registers its options on `app` and returns the function that runs it.
@@ -31,5 +32,7 @@ Runner add_design(CLI::App& app);
 Runner add_export_sdpa(CLI::App& app);
 Runner add_verify(CLI::App& app);
 Runner add_simulate(CLI::App& app);
+Runner add_estimate(CLI::App& app);
+Runner add_export_c(CLI::App& app);
 
 }  // namespace tsobs::cli

@@ -49,13 +49,15 @@ int main(int argc, char** argv) {
   reg("design", "Solve a design condition and write a gains file", add_design);
   reg("verify", "Certify a gains file against a model (exit code = verdict)", add_verify);
   reg("simulate", "Simulate plant and observer: CSV, plots, Monte Carlo", add_simulate);
+  reg("estimate", "Run the discrete observer on logged data (CSV: t, u_NAME, y_NAME)", add_estimate);
+  reg("export-c", "Write the discrete observer as C99 code (NAME.h, NAME.c)", add_export_c);
   reg("export-sdpa", "Write the LMI problem of a design in SDPA sparse format", add_export_sdpa);
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;
     for (auto& [sub, run] : runners) known = known || sub->get_name() == argv[1];
     if (!known) {
       std::cerr << "tsobs: error: unknown subcommand '" << argv[1]
-                << "' (expected analyze, design, verify, simulate or export-sdpa; see tsobs --help)\n";
+                << "' (expected analyze, design, verify, simulate, estimate, export-c or export-sdpa; see tsobs --help)\n";
       return kExitBadInput;
     }
   }

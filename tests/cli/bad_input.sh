@@ -66,11 +66,16 @@ while IFS= read -r line || [ -n "$line" ]; do
   fi
   gains=$TMP/gains/$id.json
   if [[ $cmd == *"{GAINS}"* ]]; then check "$id: gains file tests/badinput/gains/$id.json exists" [ -f "$gains" ]; fi
+  log=""
+  if [[ $cmd == *"{LOG}"* ]]; then
+    log=$(compgen -G "$BAD/logs/$id.*" | head -1)
+    check "$id: log file tests/badinput/logs/$id.* exists" [ -n "$log" ]
+  fi
   casetmp=$TMP/case/$id
   mkdir -p "$casetmp"
   expand() {
     local s=$1
-    s=${s//\{MODEL\}/$model}; s=${s//\{GAINS\}/$gains}; s=${s//\{REF_GAINS\}/$REF_GAINS}
+    s=${s//\{MODEL\}/$model}; s=${s//\{GAINS\}/$gains}; s=${s//\{REF_GAINS\}/$REF_GAINS}; s=${s//\{LOG\}/$log}
     s=${s//\{EX\}/$EX}; s=${s//\{BAD\}/$BAD}; s=${s//\{GEN\}/$TMP/gen}; s=${s//\{TMP\}/$casetmp}
     printf '%s' "$s"
   }
@@ -102,7 +107,7 @@ done <"$BAD/cases.tsv"
 
 echo "$ncases cases in cases.tsv"
 check "at least 45 cases" [ "$ncases" -ge 45 ]
-for f in "$BAD"/models/* "$BAD"/gains/*; do
+for f in "$BAD"/models/* "$BAD"/gains/* "$BAD"/logs/*; do
   id=$(basename "$f"); id=${id%.*}
   check "$f has a case in cases.tsv" [ -n "${seen[$id]:-}" ]
 done
