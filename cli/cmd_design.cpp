@@ -50,7 +50,6 @@ struct DesignCommand {
   std::uint64_t seed = 1;
   std::string formulation = "full";
   std::string scale_states = "none";
-  SampleTimeOptions sampling;  ///< --sample-time: certify the verified design's discrete observer too
 };
 
 void print_certificate(std::ostream& os, const InfeasibilityCertificate& cert, bool vertices) {
@@ -195,6 +194,31 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
   if (r.scaled_certificate) j["scaled_verdict"] = verify::to_string(r.scaled_certificate->verdict);
 }
 
+/// The discrete observer of a verified design (docs/design.md §12): designed for (its Euler vertex
+/// blocks were part of the problem) or not, the period is certified from the gains alone. True
+/// when certified (or not asked for).
+bool report_sample_period(std::ostream& rep, nlohmann::json& j, const TSModel& model, const pipeline::Result& r,
+                          const DesignCommand& o) {
+  if (!o.d.sample_time) return true;
+  if (!r.verified()) {
+    rep << "Sample period: not certified (the design is not verified)\n";
+    j["sample_time_verdict"] = verify::to_string(verify::Verdict::Inconclusive);
+    j["max_sample_time"] = nullptr;
+    return false;
+  }
+  const SamplePeriodReport sp =
+      run_sample_period(model, *r.gains, *o.d.sample_time, verify::parse_discrete_method(o.d.method, "--method"));
+  rep << (o.d.designs_for_sample_time()
+              ? "Sample period: designed for (the Euler vertex blocks M_i'PM_i <= (1 - 2 alpha T)P were part of the "
+                "problem), certified from the gains:\n"
+              : "Sample period: not designed for (the discrete blocks are LMIs for Euler with nominal or dmvt only), "
+                "certified after the design:\n");
+  j["designed_for_sample_time"] = o.d.designs_for_sample_time();
+  print_sample_period(rep, sp);
+  j.update(sample_period_json(sp));
+  return sp.at.verdict == verify::Verdict::Verified;
+}
+
 int run_design(const DesignCommand& o) {
   const TSModel model = load_model_file(o.d.model_path);
   const pipeline::Settings settings = to_pipeline_settings(o);
@@ -229,6 +253,7 @@ int run_design(const DesignCommand& o) {
       rep << "State scaling: identity (balancing found nothing to scale)\n";
   }
 
+  bool sampled_ok = !o.d.sample_time;  // a period asked for must be certified too
   if (r.outcome == pipeline::Outcome::NotDetectable) {
     report_not_detectable(rep, j, r, o, info.on_jacobian_vertices);
   } else {
@@ -264,29 +289,19 @@ int run_design(const DesignCommand& o) {
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
     } else {
       report_design(rep, j, r, settings);
-      if (r.verified() && !o.output.empty()) {
+      sampled_ok = report_sample_period(rep, j, model, r, o);
+      if (r.verified() && sampled_ok && !o.output.empty()) {
         write_gains_file_atomic(o.output, *r.gains);
         rep << "Gains written to " << o.output << "\n";
         j["gains_file"] = o.output;
       } else if (!o.output.empty()) {
-        rep << "Gains file not written: " << (r.finished ? "the design is not verified" : "the run did not finish")
+        rep << "Gains file not written: "
+            << (!r.finished    ? "the run did not finish"
+                : !r.verified() ? "the design is not verified"
+                                : "the sample period asked for is not certified")
             << " (" << o.output << " left untouched).\n";
       }
     }
-  }
-  // The discrete observer of the verified design (docs/design.md §12): the conditions are
-  // continuous-time, so the sample period is certified after the design, not designed for.
-  bool sampled_ok = true;
-  if (o.sampling.sample_time && r.verified()) {
-    const SamplePeriodReport sp = run_sample_period(model, *r.gains, *o.sampling.sample_time, method_of(o.sampling));
-    print_sample_period(rep, sp);
-    j.update(sample_period_json(sp));
-    sampled_ok = sp.at.verdict == verify::Verdict::Verified;
-  } else if (o.sampling.sample_time) {
-    rep << "Sample period: not certified (the design is not verified)\n";
-    j["sample_time_verdict"] = verify::to_string(verify::Verdict::Inconclusive);
-    j["max_sample_time"] = nullptr;
-    sampled_ok = false;
   }
   j["verdict"] = verify::to_string(r.verdict);
   j["observer_proved"] = r.observer_proved;
@@ -341,9 +356,6 @@ Runner add_design(CLI::App& app) {
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
-  add_sample_time_options(app, o->sampling,
-                          "Also certify the verified design's discrete observer at this sample period [s] and report "
-                          "the largest certified period (docs/design.md §12); exit 0 needs both verified");
   return [o] { return run_design(*o); };
 }
 

@@ -79,6 +79,17 @@ void add_design_options(CLI::App& app, DesignOptions& o) {
   app.add_option("--normalisation", o.normalisation, "p-ge-i (P >= I) | trace (trace P = n)");
   app.add_option("--alpha-max", o.alpha_max, "Upper bound of alpha for max-alpha")
       ->check(finite_number("the upper bound of alpha", 0.0, true));
+  CLI::Option* ts = app.add_option("--sample-time", o.sample_time,
+                                   "Sample period [s] of the discrete observer: Euler with nominal or dmvt adds its vertex "
+                                   "blocks to the problem (designs for it); otherwise the period is certified after the "
+                                   "design (docs/design.md §12)")
+                        ->check(finite_number("the sample period in seconds", 0.0, true));
+  app.add_option("--method", o.method, "Discretisation of the observer over one period with u, y held: euler | rk4")
+      ->needs(ts);
+}
+
+bool DesignOptions::designs_for_sample_time() const {
+  return sample_time && method == "euler" && (condition == "nominal" || condition == "dmvt");
 }
 
 synth::DesignSettings to_settings(const DesignOptions& o) {
@@ -114,6 +125,9 @@ synth::DesignSettings to_settings(const DesignOptions& o) {
   if (!std::isfinite(o.alpha_max) || o.alpha_max <= 0.0)
     throw std::invalid_argument("--alpha-max: expected a finite number > 0");
   s.alpha_max = o.alpha_max;
+  if (o.method != "euler" && o.method != "rk4")
+    throw std::invalid_argument("--method: expected euler or rk4, got '" + o.method + "'");
+  if (o.designs_for_sample_time()) s.sample_time = *o.sample_time;
   s.validate();
   return s;
 }

@@ -20,6 +20,13 @@ struct DesignOptions {
   double epsilon = 1e-6;
   std::string normalisation = "p-ge-i";
   double alpha_max = 1e3;
+  /// --sample-time / --method: the discrete observer (docs/design.md §12). For Euler with nominal
+  /// or dmvt its vertex blocks are part of the design problem; otherwise the period is certified
+  /// after the design only.
+  std::optional<double> sample_time;
+  std::string method = "euler";
+  /// The discrete blocks are designed for (Euler, nominal or dmvt), not only certified afterwards.
+  bool designs_for_sample_time() const;
 };
 
 void add_design_options(CLI::App& app, DesignOptions& o);

@@ -153,6 +153,13 @@ void DesignSettings::validate() const {
     if (condition == Condition::Lipschitz && *beta == 0.0 && objective != Objective::MaxBeta)
       fail("beta must be > 0 for lipschitz (γ = 1/β² enters the LMI)");
   }
+  if (!std::isfinite(sample_time) || sample_time < 0.0)
+    fail("sample_time must be a finite number >= 0 (0: no discrete blocks), got " + fmt(sample_time, kRoundTripDigits));
+  if (sample_time > 0.0 && has_beta(condition))
+    fail(std::string("sample_time: the discrete design blocks exist for nominal and dmvt only, not ") + to_string(condition) +
+         " (its mismatch needs an S-procedure multiplier that would multiply P)");
+  if (sample_time > 0.0 && reduced)
+    fail("sample_time: the reduced formulation eliminates W from the continuous blocks only; use the full one");
   if (objective == Objective::MaxBeta && !has_beta(condition))
     fail(std::string("objective max-beta needs condition lipschitz or structured; ") + to_string(condition) +
          " has no β (use feasible or max-alpha)");
@@ -315,6 +322,43 @@ Formulation build_formulation(const TSModel& model, const DesignSettings& settin
     if (f.t_var >= 0) bb.linear(f.t_var) -= Mat::Identity(size, size);
     const std::string name = (info.on_jacobian_vertices ? "vertex " : "rule ") + std::to_string(i + 1);
     pb.blocks.push_back(bb.finish(name));
+  }
+
+  // The Euler discrete observer's vertex blocks (DesignSettings::sample_time, docs/design.md §12):
+  // −[[(1 − 2αT)P, (P M_i)ᵀ], [P M_i, P]] with P M_i = P + T(P A_i − W_i C).
+  if (settings.sample_time > 0.0) {
+    const double T = settings.sample_time;
+    for (int i = 0; i < rules; ++i) {
+      const Mat& A = f.system_matrices[i];
+      const int g = f.common_gain ? 0 : i;
+      BlockBuilder bb(2 * n);
+      for (int a = 0; a < n; ++a)
+        for (int b = 0; b <= a; ++b) {
+          const Mat E = sym_unit(n, a, b);
+          const Mat PM = E + T * E * A;  // the coefficient of P(a, b) in P M_i
+          Mat K = Mat::Zero(2 * n, 2 * n);
+          K.topLeftCorner(n, n) = -(1.0 - 2.0 * f.alpha_fixed * T) * E;
+          K.block(n, 0, n, n) = -PM;
+          K.block(0, n, n, n) = -PM.transpose();
+          K.bottomRightCorner(n, n) = -E;
+          add_P(bb, f, a, b, K, -1);
+          if (f.alpha_var >= 0) {  // +2αT·P in the (1,1) block, bilinear (max-alpha)
+            Mat Ka = Mat::Zero(2 * n, 2 * n);
+            Ka.topLeftCorner(n, n) = 2.0 * T * E;
+            add_P(bb, f, a, b, Ka, f.alpha_var);
+          }
+        }
+      for (int a = 0; a < n; ++a)
+        for (int j = 0; j < p; ++j) {
+          // −T W C in P M_i: W(a, j) contributes −T e_a C_j to the (2,1) block (negated here).
+          Mat& K = bb.linear(f.W_index[g][a][j]);
+          K.block(n, 0, n, n).row(a) += T * C.row(j);
+          K.block(0, n, n, n).col(a) += T * C.row(j).transpose();
+        }
+      if (f.t_var >= 0) bb.linear(f.t_var) -= Mat::Identity(2 * n, 2 * n);
+      pb.blocks.push_back(bb.finish(std::string("discrete ") + (info.on_jacobian_vertices ? "vertex " : "rule ") +
+                                    std::to_string(i + 1)));
+    }
   }
 
   // Normalisation and bounds.

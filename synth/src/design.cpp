@@ -203,6 +203,11 @@ GainsFile to_gains_file(const TSModel& model, const DesignSettings& settings, co
       {"backend_raw_status_name", run.result.raw_status_name},
       {"objective_value", run.objective},
   };
+  if (settings.sample_time > 0.0) {
+    // Designed for the Euler discrete observer at this period too (conditions.hpp).
+    g.options["sample_time"] = settings.sample_time;
+    g.options["sample_method"] = "euler";
+  }
   if (run.reduced) {
     // The reduced optimum and the back-off at which the gains were recovered (design.hpp).
     g.options["reduced_objective_value"] = run.reduced_objective;

@@ -58,6 +58,11 @@ struct DesignSettings {
   Normalisation normalisation = Normalisation::PGreaterEqualI;
   /// Use the reduced (W eliminated) formulation where it applies (docs/design.md §4).
   bool reduced = false;
+  /// Sample period T [s] of an Euler discrete observer to design for (docs/design.md §12); 0:
+  /// none. > 0 adds per rule (vertex) −[[(1 − 2αT)P, (P + T(PA_i − W_iC))ᵀ], [P + T(PA_i − W_iC), P]]
+  /// ⪯ −εI, the Schur form of M_iᵀPM_i ⪯ (1 − 2αT)P with M_i = I + T(A_i − G_iC): affine in P, W_i
+  /// (bilinear α·P for max-alpha, like the continuous blocks). nominal and dmvt only; not reduced.
+  double sample_time = 0.0;
   /// Throws std::invalid_argument naming the option (negative α/β, NaN, β missing, ...).
   void validate() const;
 };
