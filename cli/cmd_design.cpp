@@ -18,10 +18,12 @@
 #include "print.hpp"
 #include "sample_period_report.hpp"
 
+#include "tsobs/model/certificate_file.hpp"
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/pipeline/design_pipeline.hpp"
+#include "tsobs/pipeline/robustness.hpp"
 #include "tsobs/synth/sdpa.hpp"
 
 #include <nlohmann/json.hpp>
@@ -41,6 +43,7 @@ struct DesignCommand {
   std::string backend = "auto";
   std::string output;
   std::string report_path;
+  std::string certificate;
   bool json = false;
   bool verbose = false;
   double time_limit = 600.0;
@@ -50,7 +53,30 @@ struct DesignCommand {
   std::uint64_t seed = 1;
   std::string formulation = "full";
   std::string scale_states = "none";
+  bool robustness = true;
 };
+
+/// How far each physical parameter can move with the design still proved (robustness.hpp).
+void report_robustness(std::ostream& rep, nlohmann::json& j, const TSModel& model, const pipeline::Result& r,
+                       const pipeline::Settings& s) {
+  const pipeline::Robustness rb = pipeline::parameter_robustness(model, *r.gains, s.certify);
+  if (rb.parameters.empty()) return;
+  rep << "Robustness (one parameter at a time: the model rebuilt with the changed value, the same gains re-proved by verify"
+      << (rb.observer ? ", the LMI and the observer guarantee" : ", the LMI") << "; each end shown was itself re-proved, "
+      << "values in between are not each proved; " << rb.proofs << " proofs, " << fmt(rb.time_s, 3) << " s):\n";
+  j["robustness"] = nlohmann::json::array();
+  for (const auto& p : rb.parameters) {
+    auto end = [](double v, bool at_limit) { return fmt(100.0 * v, 4) + " %" + (at_limit ? " (the search's limit)" : ""); };
+    rep << "  " << p.name << " = " << fmt(p.value) << ": proved from -" << end(p.down, p.down_at_limit) << " to +"
+        << end(p.up, p.up_at_limit) << "\n";
+    if (!p.down_reason.empty()) rep << "      below: " << p.down_reason << "\n";
+    if (!p.up_reason.empty()) rep << "      above: " << p.up_reason << "\n";
+    j["robustness"].push_back({{"parameter", p.name}, {"value", p.value}, {"down", p.down}, {"up", p.up},
+                               {"down_at_limit", p.down_at_limit}, {"up_at_limit", p.up_at_limit},
+                               {"down_reason", p.down_reason}, {"up_reason", p.up_reason}});
+  }
+  if (!rb.complete) rep << "  (time limit: some parameters were not searched)\n";
+}
 
 void print_certificate(std::ostream& os, const InfeasibilityCertificate& cert, bool vertices) {
   os << "  dual certificate (Z_i >= 0, C Z_i = 0, sum_i (A_i Z_i + Z_i A_i' + 2 alpha Z_i) >= 0):\n";
@@ -100,7 +126,8 @@ pipeline::Settings to_pipeline_settings(const DesignCommand& o) {
   s.solver.time_limit_s = o.time_limit;
   s.solver.tolerance = o.tolerance;
   s.solver.verbose = o.verbose;
-  s.solver.algorithm = o.algorithm;
+  // --algorithm names an algorithm of the backend that will run (auto resolved first).
+  synth::set_algorithm(s.solver, pipeline::resolve_backend(o.backend, s.design), o.algorithm);
   s.beta.seed = static_cast<unsigned>(o.seed);
   s.beta.max_evaluations = o.beta_evaluations;
   s.validate();
@@ -134,6 +161,27 @@ void report_not_detectable(std::ostream& rep, nlohmann::json& j, const pipeline:
   j["iterations"] = 0;
 }
 
+/// The verdict lines of an infeasibility certificate (re-checked by verify).
+void report_infeasibility(std::ostream& rep, const verify::InfeasibilityProof& p) {
+  rep << "Verdict: INFEASIBLE - " << p.message << "\n";
+  rep << "  dual (Farkas) certificate of the barrier, re-checked by verify from the model and the certificate: it "
+         "covers "
+      << p.covers << (p.all_designs ? "" : " (not: every P and every gain)") << "\n";
+}
+
+/// The certificate's JSON (`certificate` of design and verify).
+nlohmann::json infeasibility_json(const verify::InfeasibilityProof& p) {
+  return {{"kind", "farkas"},
+          {"proved", p.proved},
+          {"covers", p.covers},
+          {"all_designs", p.all_designs},
+          {"bound_p", json_number(p.bound_p)},
+          {"bound_w", json_number(p.bound_w)},
+          {"bound_k_max", json_number(p.bound_k_max)},
+          {"margin_lower", json_number(p.margin_lower)},
+          {"message", p.message}};
+}
+
 /// The report of the design a backend returned (finished or stopped).
 void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result& r, const pipeline::Settings& s) {
   const GainsFile& g = *r.gains;
@@ -149,7 +197,7 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
     for (const auto& b : r.limits) rep << " [" << b << "]";
     rep << "\n";
   }
-  if (s.design.objective != synth::Objective::Feasible && r.finished) {
+  if (s.design.objective != synth::Objective::Feasible && r.verified()) {
     const bool user_bounds = s.design.bound_p || s.design.bound_w;
     if (!r.limits.empty())
       rep << "Optimum: at the bounds listed above - the plant's supremum may be larger (or unbounded); the "
@@ -159,7 +207,7 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
              "approached as the gains grow, the backend may stop short of it; the value above is what is "
              "certified.\n";
   }
-  if (condition_info(s.design.condition).has_beta && std::isfinite(r.beta_required))
+  if (condition_info(s.design.condition).has_beta && std::isfinite(r.beta_required) && r.verdict != verify::Verdict::Infeasible)
     rep << "  beta* / beta_required = " << fmt(g.beta / r.beta_required, 4) << "\n";
   if (r.scaled_certificate)
     rep << "  in the scaled coordinates: " << verify::to_string(r.scaled_certificate->verdict) << ", margin "
@@ -171,7 +219,10 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
                 *std::min_element(r.scaling->exponents.begin(), r.scaling->exponents.end()))
         << "); a smaller --bound-p (a better conditioned P~) may keep them provable in the original "
            "coordinates\n";
-  if (r.finished) {
+  if (r.verdict == verify::Verdict::Infeasible && r.infeasibility) {
+    rep << "  the point the backend ended at: " << cert.message << "\n";
+    report_infeasibility(rep, *r.infeasibility);
+  } else if (r.finished) {
     rep << "Verdict: " << verify::to_string(r.verdict) << " - " << cert.message << "\n";
   } else {
     rep << "Verdict: inconclusive - the run was stopped (" << synth::to_string(r.run.result.status)
@@ -179,8 +230,23 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
         << (r.point_verified ? "would verify" : "does not verify either") << " (" << cert.message << ")\n";
   }
   rep << "  margin " << fmt(cert.margin, 4) << " against a rounding bound of " << fmt(cert.proof_bound, 3) << "\n";
-  rep << "Observer guarantee: " << (r.observer_proved ? "PROVED" : "NOT proved") << " - "
-      << (r.finished ? cert.guarantee : std::string("nothing is claimed for a stopped run")) << "\n";
+  if (r.interval) {
+    const pipeline::ObjectiveInterval& iv = *r.interval;
+    rep << "Optimum: " << iv.units << "* in [" << fmt(iv.lower, 10) << ", " << fmt(iv.upper, 10)
+        << "] (certified; relative width " << fmt(iv.relative_width, 3) << "): " << r.optimality
+        << (r.optimality == "contradicted" ? " - the backend reported optimal, the certified bound says otherwise" : "")
+        << "\n    the upper bound holds for " << iv.covers << "\n";
+  } else if (r.verified() && r.optimality == "unbounded") {
+    rep << "Optimum: unbounded - the problem is homogeneous without bounds (every margin is reached by scaling P "
+           "and the gains); the design above is the first point that verifies\n";
+  } else if (r.verified() && s.design.objective != synth::Objective::Feasible) {
+    rep << "Optimum: " << r.optimality << " - no certified bound on the other side (the run has no dual point)\n";
+  }
+  rep << "Observer guarantee: " << (r.verified() && r.finished ? cert.headline() : std::string("NOT proved")) << " - "
+      << (r.verdict == verify::Verdict::Infeasible ? std::string("no design exists")
+          : r.finished                              ? cert.guarantee
+                                                    : std::string("nothing is claimed for a stopped run"))
+      << "\n";
   j["alpha"] = g.alpha;
   j["beta"] = json_number(g.beta);
   j["margin"] = cert.margin;
@@ -189,9 +255,15 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
   j["cond_P"] = json_number(g.cond_P);
   j["active_bounds"] = r.limits;
   j["guarantee"] = cert.guarantee;
+  j["assumptions"] = cert.assumptions;
   j["message"] = cert.message;
   j["stopped_point_verdict"] = verify::to_string(cert.verdict);
   if (r.scaled_certificate) j["scaled_verdict"] = verify::to_string(r.scaled_certificate->verdict);
+  j["optimality"] = r.optimality;
+  j["objective_lower"] = r.interval ? json_number(r.interval->lower) : nlohmann::json(nullptr);
+  j["objective_upper"] = r.interval ? json_number(r.interval->upper) : nlohmann::json(nullptr);
+  j["objective_relative_width"] = r.interval ? json_number(r.interval->relative_width) : nlohmann::json(nullptr);
+  j["objective_units"] = r.interval ? nlohmann::json(r.interval->units) : nlohmann::json(nullptr);
 }
 
 /// The discrete observer of a verified design (docs/design.md §12): designed for (its Euler vertex
@@ -224,6 +296,7 @@ int run_design(const DesignCommand& o) {
   const pipeline::Settings settings = to_pipeline_settings(o);
   if (!o.output.empty()) check_output_path(o.output, "--output");
   if (!o.report_path.empty()) check_output_path(o.report_path, "--report");
+  if (!o.certificate.empty()) check_output_path(o.certificate, "--certificate");
   const pipeline::Result r = pipeline::run_design(model, settings);
   const synth::DesignSettings& ds = settings.design;
   const ConditionInfo& info = condition_info(ds.condition);
@@ -268,7 +341,13 @@ int run_design(const DesignCommand& o) {
           << "): certified upper bound " << fmt(r.beta_required) << ", global-search lower estimate "
           << fmt(r.beta_required_lower) << " (" << r.beta_bound->evaluations << " evaluations, seed " << o.seed << ", "
           << fmt(r.beta_bound->time_s, 3) << " s)\n";
+      const auto& given = structured ? r.beta_bound->given_structured : r.beta_bound->given_upper;
+      if (given)
+        rep << "  the model file gives " << (structured ? "mismatch.beta = " : "beta_required = ") << fmt(*given)
+            << ": not contradicted by the search (attained " << fmt(r.beta_required_lower)
+            << "), not proved by tsobs - an assumption of the guarantee below\n";
     }
+    if (!r.beta_note.empty()) rep << "Required beta: " << r.beta_note << "\n";
     const synth::SolveResult& sr = r.run.result;
     rep << "Solver: " << synth::to_string(sr.status) << " (" << sr.raw_status_name << ", code " << sr.raw_status << "), "
         << sr.iterations << " iterations, " << fmt(r.run.solve_time_s, 3) << " s; objective " << fmt(r.run.objective, 10)
@@ -283,12 +362,17 @@ int run_design(const DesignCommand& o) {
     j["solve_time_s"] = r.run.solve_time_s;
     j["beta_required"] = json_number(r.beta_required);
     j["beta_required_lower"] = json_number(r.beta_required_lower);
-    if (r.outcome == pipeline::Outcome::NoDesign) {
+    if (r.outcome == pipeline::Outcome::NoDesign && r.verdict == verify::Verdict::Infeasible) {
+      report_infeasibility(rep, *r.infeasibility);
+      for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;
+      if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
+    } else if (r.outcome == pipeline::Outcome::NoDesign) {
       rep << "Verdict: INCONCLUSIVE - the backend returned no usable point.\n";
       for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
     } else {
       report_design(rep, j, r, settings);
+      if (r.verified() && o.robustness) report_robustness(rep, j, model, r, settings);
       sampled_ok = report_sample_period(rep, j, model, r, o);
       if (r.verified() && sampled_ok && !o.output.empty()) {
         write_gains_file_atomic(o.output, *r.gains);
@@ -301,6 +385,29 @@ int run_design(const DesignCommand& o) {
                                 : "the sample period asked for is not certified")
             << " (" << o.output << " left untouched).\n";
       }
+    }
+  }
+  if (r.infeasibility) j["certificate"] = infeasibility_json(*r.infeasibility);
+  if (r.alpha_search) {
+    nlohmann::json probes = nlohmann::json::array();
+    for (const synth::AlphaProbe& p : r.alpha_search->probes)
+      probes.push_back({{"alpha", p.alpha}, {"value", json_number(p.value)}, {"slope", json_number(p.slope)},
+                        {"feasible", p.feasible}, {"refuted", p.refuted}, {"status", synth::to_string(p.status)},
+                        {"iterations", p.iterations}});
+    j["alpha_search"] = {{"alpha_lo", json_number(r.alpha_search->alpha_lo)},
+                         {"alpha_hi", json_number(r.alpha_search->alpha_hi)},
+                         {"solves", r.alpha_search->probes.size()},
+                         {"message", r.alpha_search->message},
+                         {"probes", probes}};
+  }
+  if (!o.certificate.empty()) {
+    if (r.dual_certificate) {
+      write_certificate_file_atomic(o.certificate, *r.dual_certificate);
+      rep << "Dual certificate written to " << o.certificate << " (re-check: tsobs verify " << o.d.model_path << " "
+          << o.certificate << ")\n";
+      j["certificate_file"] = o.certificate;
+    } else {
+      rep << "Dual certificate not written: the run has none (" << o.certificate << " left untouched).\n";
     }
   }
   j["verdict"] = verify::to_string(r.verdict);
@@ -337,6 +444,9 @@ Runner add_design(CLI::App& app) {
   app.add_option("--backend,-b", o->backend, "auto | ipopt | nlopt | barrier (auto: barrier, or ipopt for max-alpha)");
   app.add_option("--output", o->output, "Gains file to write (only when the design is verified)");
   app.add_option("--report", o->report_path, "Also write the text report to this file");
+  app.add_option("--certificate", o->certificate,
+                 "Write the run's dual certificate (the proof of an infeasible verdict, or the bound of the certified "
+                 "interval) to this file; `tsobs verify MODEL FILE` re-checks it");
   app.add_flag("--json", o->json, "Print one JSON object instead of the text report");
   app.add_flag("--verbose", o->verbose, "Let the backend print its iterations");
   app.add_option("--time-limit", o->time_limit,
@@ -352,10 +462,15 @@ Runner add_design(CLI::App& app) {
                  "none | auto: balance the states by a power-of-2 diagonal scaling x = D x~ before solving "
                  "(exact for nominal, dmvt, structured; refused for lipschitz); the gains file is in the original "
                  "coordinates and certified there");
-  app.add_option("--algorithm", o->algorithm, "Backend algorithm (nlopt: LD_SLSQP | LD_MMA | LD_CCSAQ)");
+  app.add_option("--algorithm", o->algorithm,
+                 "Backend algorithm (barrier: primal-dual | primal; ipopt: monotone | adaptive; nlopt: LD_SLSQP | "
+                 "LD_MMA | LD_CCSAQ)");
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
+  app.add_flag("!--no-robustness", o->robustness,
+               "Skip the robustness report (how far each physical parameter of a plant file or the FJRM can move with "
+               "the design still proved)");
   return [o] { return run_design(*o); };
 }
 

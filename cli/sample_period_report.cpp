@@ -18,10 +18,11 @@ void add_sample_time_options(CLI::App& app, SampleTimeOptions& o, const std::str
 verify::DiscreteMethod method_of(const SampleTimeOptions& o) { return verify::parse_discrete_method(o.method, "--method"); }
 
 SamplePeriodReport run_sample_period(const TSModel& model, const GainsFile& gains, double sample_time,
-                                     verify::DiscreteMethod method) {
+                                     verify::DiscreteMethod method, bool other_model) {
   const auto t0 = std::chrono::steady_clock::now();
   verify::SamplePeriodSettings s;
   s.method = method;
+  s.other_model = other_model;
   SamplePeriodReport r;
   r.at = verify::certify_sample_period(model, gains, sample_time, s);
   r.max = verify::max_sample_time(model, gains, s);
@@ -43,6 +44,7 @@ void print_sample_period(std::ostream& os, const SamplePeriodReport& r) {
   if (shown > 0 && c.vertices > shown) os << "  (the " << shown << " worst of " << c.vertices << ")\n";
   os << "Sample-time verdict: " << verify::to_string(c.verdict) << " - " << c.message << "\n";
   os << "  covers: " << c.guarantee << "\n";
+  for (const std::string& a : c.assumptions) os << "  assuming (not proved by tsobs): " << a << "\n";
   os << "  between samples: " << c.defect_note << "\n";
   os << "max_sample_time (" << verify::to_string(r.max.method) << "): "
      << (r.max.verdict == verify::Verdict::Verified ? fmt(r.max.max_sample_time) + " s" : std::string("n/a")) << " - "
@@ -69,7 +71,8 @@ nlohmann::json sample_period_json(const SamplePeriodReport& r) {
             {"proof_bound", json_number(c.proof_bound)},
             {"vertices", c.vertices},
             {"worst_blocks", blocks},
-            {"observer_proved", c.verdict == verify::Verdict::Verified && c.covers_observer},
+            {"observer_proved", c.observer_proved()},
+            {"assumptions", c.assumptions},
             {"guarantee", c.guarantee},
             {"between_samples", c.defect_note},
             {"max_sample_time", json_number(r.max.max_sample_time)},

@@ -35,8 +35,9 @@ struct SamplePeriodReport {
   verify::MaxSampleTime max;
   double time_s = 0.0;  ///< both computations
 };
+/// other_model: `verify --against` (SamplePeriodSettings::other_model).
 SamplePeriodReport run_sample_period(const TSModel& model, const GainsFile& gains, double sample_time,
-                                     verify::DiscreteMethod method);
+                                     verify::DiscreteMethod method, bool other_model = false);
 
 void print_sample_period(std::ostream& os, const SamplePeriodReport& r);
 /// {"sample_time_verdict", "max_sample_time", "sample_period": {...}} to merge into a report.

@@ -154,11 +154,13 @@ CObserver generate_c_observer(const TSModel& model, const GainsFile& gains, cons
                                          (info.has_beta ? ", beta* = " + fmt(gains.beta, 6) : std::string()));
   h += comment_item("Verdict:      ", std::string(verify::to_string(cont.verdict)) + " (tsobs verify, continuous time): margin " +
                                          fmt(cont.margin, 4) + " against a rounding bound of " + fmt(cont.proof_bound, 3));
-  h += comment_item("Guarantee:    ", cont.guarantee);
+  h += comment_item("Guarantee:    ", (cont.verdict == verify::Verdict::Verified ? cont.headline() : std::string("NOT proved")) +
+                                         " - " + cont.guarantee);
   h += comment_item("Sample time:  ", fmt(T, kRoundTripDigits) + " s, method " + verify::to_string(settings.method) +
                                          " (u and y measured at the start of each period and held over it: zero-order hold)");
   h += comment_item("Sample-period certificate: ", std::string(verify::to_string(sp.verdict)) + " - " + sp.message);
   h += comment_item("  covers:     ", sp.guarantee);
+  for (const std::string& a : sp.assumptions) h += comment_item("  assuming (not proved by tsobs): ", a);
   h += comment_item("  between samples: ", sp.defect_note);
   h += comment_item("  max_sample_time (" + std::string(verify::to_string(settings.method)) + "): ",
                     (mx.verdict == verify::Verdict::Verified ? fmt(mx.max_sample_time, 6) + " s" : std::string("n/a")) +

@@ -4,6 +4,7 @@
 
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/format.hpp"
+#include "tsobs/synth/certificates.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,7 @@ namespace tsobs::pipeline {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 /// Caps of the formulation itself (not the user's bounds, which recover_design reports).
@@ -67,13 +69,33 @@ bool detectability_decides(const TSModel& model, const Settings& s, Result& res)
   return true;
 }
 
+std::string point(const TSModel& m, const Vec& x) {
+  std::string s = "(";
+  for (Eigen::Index i = 0; i < x.size(); ++i) s += (i ? ", " : "") + m.states[static_cast<std::size_t>(i)] + " = " + fmt(x(i), 8);
+  return s + ")";
+}
+
+/// The global search needs a domain and memberships it can evaluate (premises, or one rule), and
+/// the input range when the B_i differ.
+std::string why_no_search(const TSModel& m) {
+  if (!m.domain) return "the model has no domain";
+  if (m.rules() > 1 && m.premises.empty()) return "the model has no premises (its memberships cannot be evaluated)";
+  if (!m.common_b() && m.m() > 0 && !m.input_range) return "the B_i differ and the model has no input range";
+  return "";
+}
+
 /// Step 2: the β the domain requires (Eq 35), on the original model: β_req is a property of the
-/// plant in its own coordinates.
+/// plant in its own coordinates. Only tsobs's own certified bounds are recorded as "certified";
+/// a number the model file gives is checked against the search's attained ratio — refused with
+/// the witness when exceeded, otherwise left to verify as a named assumption.
 void beta_required(const TSModel& model, const Settings& s, double time_left, Result& res) {
   const bool structured = s.design.condition == Condition::Structured;
-  if (!s.compute_beta_required) {
-    const std::optional<double>& known = structured ? model.beta_required_structured : model.beta_required_upper;
-    if (known) res.beta_required = *known;
+  const std::optional<double>& known = structured ? model.beta_required_structured : model.beta_required_upper;
+  const Provenance from = structured ? model.beta_required_structured_from : model.beta_required_upper_from;
+  const std::string no_search = why_no_search(model);
+  if (!s.compute_beta_required || !no_search.empty()) {
+    if (known && from == Provenance::Computed) res.beta_required = *known;
+    if (s.compute_beta_required) res.beta_note = "no global search of the required beta: " + no_search;
     return;
   }
   synth::BetaBoundSettings bs = s.beta;
@@ -84,13 +106,170 @@ void beta_required(const TSModel& model, const Settings& s, double time_left, Re
   bs.validate();
   res.beta_bound = synth::compute_beta_bound(model, bs);
   const synth::BetaBound& bb = *res.beta_bound;
+  if (!structured && bb.given_upper_contradicted)
+    throw std::invalid_argument("beta_required: the model file gives beta_req <= " + fmt(*bb.given_upper) +
+                                ", but ||Delta|| / ||e|| = " + fmt(bb.lower) + " is attained at x = " + point(model, bb.x) +
+                                ", x^ = " + point(model, bb.x_hat) +
+                                " (global search): the given bound is wrong for this model");
   if (structured) {
+    // Δ must lie in range(H) for the structured condition to mean anything: the search's
+    // residual ‖Δ − Hφ‖/‖Δ‖ is ~1e-16 when it does; 1e-6 is far above that rounding.
+    if (bb.structured_residual > 1e-6)
+      throw std::invalid_argument("mismatch.H: the mismatch Delta is not in the range of H (||Delta - H phi|| / ||Delta|| = " +
+                                  fmt(bb.structured_residual) + " at points of the global search): the structured "
+                                  "condition would prove nothing for this model");
+    if (bb.given_structured_contradicted)
+      throw std::invalid_argument("mismatch.beta: the model file gives beta_s = " + fmt(*bb.given_structured) +
+                                  ", but ||phi|| / ||E e|| = " + fmt(*bb.structured_lower) + " is attained at x = " +
+                                  point(model, bb.structured_x) + ", x^ = " + point(model, bb.structured_x_hat) +
+                                  " (global search): the given bound is wrong for this model");
     if (bb.structured_upper) res.beta_required = *bb.structured_upper;
     if (bb.structured_lower) res.beta_required_lower = *bb.structured_lower;
   } else {
-    res.beta_required = bb.upper;
+    if (std::isfinite(bb.upper)) res.beta_required = bb.upper;
     res.beta_required_lower = bb.lower;
   }
+}
+
+/// The run's dual certificate candidate for `purpose`, made provable (provable_psd on each
+/// multiplier), or nullopt when the run has no dual point.
+std::optional<LmiCertificate> provable_certificate(const TSModel& model, const Settings& s, const synth::DesignRun& run,
+                                                   synth::CertificatePurpose purpose) {
+  std::optional<LmiCertificate> c = synth::dual_certificate(model, s.design, run, purpose);
+  if (!c) return c;
+  for (Mat& Z : c->Z) Z = verify::provable_psd(Z);
+  for (Mat* Y : {&c->Z_normalisation, &c->Z_bound_p})
+    if (Y->size() > 0) *Y = verify::provable_psd(*Y);
+  for (Mat& Y : c->Z_bound_w) Y = verify::provable_psd(Y);
+  return c;
+}
+
+/// max-alpha by the α search (max_alpha.hpp) on the barrier, whose dual points give the slopes
+/// and the refutation; the other backends solve the bilinear problem directly.
+bool uses_alpha_search(const Settings& s, const std::string& backend) {
+  return s.design.objective == synth::Objective::MaxAlpha && backend == "barrier";
+}
+
+/// The α search; `run` becomes its design run (the margin problem at α_lo), or the run that
+/// refuted α = 0 when there is no design. Its status: Optimal when the bracket closed or the
+/// cap was reached, the stopping status otherwise (a stopped search is not a design).
+void run_alpha_search(const TSModel& model, const Settings& s, const synth::SolverSettings& solver, Result& res) {
+  synth::AlphaSearch as = synth::search_max_alpha(model, s.design, res.backend, solver);
+  // Optimal: the bracket closed within its tolerance (or α reached its cap); a wider bracket is a
+  // feasible point whose optimality the interval states.
+  const bool closed = std::isfinite(as.alpha_hi) &&
+                      as.alpha_hi - as.alpha_lo <= synth::AlphaSearchSettings{}.rel_tol * std::max(as.alpha_lo, 1e-12);
+  const bool decided = !as.stopped && (closed || as.at_cap);
+  res.run = as.design.has_design ? as.design : as.refuted;
+  res.run.backend = res.backend;
+  res.run.result.iterations = as.iterations;
+  res.run.solve_time_s = as.time_s;
+  if (as.design.has_design) {
+    res.run.result.status = decided      ? synth::SolveStatus::Optimal
+                            : !as.stopped ? synth::SolveStatus::Feasible
+                            : as.probes.back().status == synth::SolveStatus::TimeLimit ? synth::SolveStatus::TimeLimit
+                                                                                       : synth::SolveStatus::IterationLimit;
+    res.run.result.message = "alpha search: " + as.message;
+  }
+  res.alpha_search = std::move(as);
+}
+
+/// The interval [α_lo, α_hi] of an α search, α_hi proved by the refuted run's certificate.
+void certify_alpha_interval(const TSModel& model, const Settings& s, const GainsFile& g, Result& res) {
+  const synth::AlphaSearch& as = *res.alpha_search;
+  ObjectiveInterval iv;
+  iv.units = "alpha";
+  iv.lower = g.alpha;
+  if (as.at_cap) {
+    iv.upper = kInf;
+    iv.upper_by = "nothing: alpha_max was reached";
+  } else if (std::isfinite(as.alpha_hi)) {
+    synth::DesignSettings at_hi = s.design;
+    at_hi.objective = synth::Objective::Feasible;
+    at_hi.alpha = as.alpha_hi;
+    Settings sh = s;
+    sh.design = at_hi;
+    std::optional<LmiCertificate> c = provable_certificate(model, sh, as.refuted, synth::CertificatePurpose::Infeasibility);
+    if (!c) return;
+    const verify::InfeasibilityProof proof = verify::prove_infeasible(model, *c);
+    if (!proof.proved) return;
+    iv.upper = as.alpha_hi;
+    iv.upper_by = "a dual certificate that no design exists at alpha = " + fmt(as.alpha_hi, 10) + ", re-checked by verify";
+    iv.covers = proof.covers;
+    res.dual_certificate = std::move(c);
+  } else {
+    return;
+  }
+  iv.relative_width = (iv.upper - iv.lower) / std::max(std::abs(iv.upper), std::numeric_limits<double>::min());
+  res.interval = iv;
+}
+
+/// An infeasible verdict from the run's dual point (phase 1's, or the margin objective's at t* >= 0),
+/// when verify proves it.
+void decide_infeasible(const TSModel& model, const Settings& s, Result& res) {
+  // A scaled run's dual is of the scaled problem, whose bounds are not the original's: no claim.
+  if (res.scaling) return;
+  std::optional<LmiCertificate> c = provable_certificate(model, s, res.run, synth::CertificatePurpose::Infeasibility);
+  if (!c) return;
+  const verify::InfeasibilityProof proof = verify::prove_infeasible(model, *c);
+  res.infeasibility = proof;
+  if (!proof.proved) return;
+  res.dual_certificate = std::move(c);
+  res.verdict = verify::Verdict::Infeasible;
+  res.outcome = Outcome::Decided;
+  res.observer_proved = false;
+  res.message = "infeasible: " + proof.message;
+}
+
+/// The certified interval of a verified design's objective from the run's dual point.
+void certify_interval(const TSModel& model, const Settings& s, const GainsFile& g, Result& res) {
+  const synth::Objective obj = s.design.objective;
+  if (res.scaling) return;  // the dual is of the scaled problem (see decide_infeasible)
+  // A backend without dual points (ipopt, nlopt): the other side comes from the barrier on the
+  // same problem, so that a backend's "optimal" can be contradicted.
+  const bool borrowed = res.backend != "barrier";
+  if (obj == synth::Objective::MaxAlpha) {
+    if (!res.alpha_search && borrowed) res.alpha_search = synth::search_max_alpha(model, s.design, "barrier", s.solver);
+    if (res.alpha_search) certify_alpha_interval(model, s, g, res);
+    return;
+  }
+  synth::DesignRun barrier_run;
+  if (borrowed) barrier_run = synth::solve_design(model, s.design, "barrier", s.solver);
+  std::optional<LmiCertificate> c =
+      provable_certificate(model, s, borrowed ? barrier_run : res.run, synth::CertificatePurpose::ObjectiveBound);
+  if (!c) return;
+  const verify::ObjectiveBound b = verify::bound_objective(model, *c);
+  if (!b.valid) return;
+  ObjectiveInterval iv;
+  iv.covers = b.covers;
+  iv.upper_by = borrowed ? "the dual bound of a barrier solve of the same problem, re-checked by verify"
+                         : "the dual bound of the run's dual point, re-checked by verify";
+  if (obj == synth::Objective::MaxBeta) {
+    iv.units = "beta";
+    iv.lower = g.beta;
+    iv.upper = b.beta_upper;
+  } else {
+    // The margin m = −max λ_max of the rule blocks: the design's, less its rounding bound, is
+    // certified; the dual bounds every design's max λ_max from below.
+    iv.units = "margin";
+    iv.lower = res.certificate.margin - res.certificate.proof_bound;
+    iv.upper = -b.margin_lower;
+  }
+  if (!(iv.upper >= iv.lower)) return;  // a bound below a verified value would be wrong: say nothing
+  iv.relative_width = (iv.upper - iv.lower) / std::max(std::abs(iv.upper), std::numeric_limits<double>::min());
+  res.interval = iv;
+  res.dual_certificate = std::move(c);
+}
+
+/// The optimality word of a decided run (Result::optimality).
+std::string optimality(const Settings& s, const Result& res) {
+  if (!res.verified()) return "unknown";
+  if (s.design.objective != synth::Objective::Feasible && res.run.result.status != synth::SolveStatus::Optimal)
+    return "not optimal";
+  if (!res.interval) return "unknown";
+  if (res.interval->relative_width <= s.optimal_width) return "optimal";
+  if (res.run.result.status == synth::SolveStatus::Optimal && res.interval->relative_width > 1e-3) return "contradicted";
+  return "not optimal";
 }
 
 }  // namespace
@@ -116,7 +295,8 @@ void Settings::validate() const {
 
 std::string resolve_backend(const std::string& backend, const synth::DesignSettings& design) {
   if (backend != "auto") return backend;
-  return design.objective == synth::Objective::MaxAlpha ? "ipopt" : "barrier";
+  (void)design;  // every condition and objective runs on the barrier (max-alpha by the α search)
+  return "barrier";
 }
 
 Certified certify_run(const TSModel& model, const synth::DesignSettings& design, const synth::DesignRun& run,
@@ -165,19 +345,26 @@ Result run_design(const TSModel& model, const Settings& settings) {
   if (remaining > 0.0) {
     synth::SolverSettings solver = settings.solver;
     solver.time_limit_s = remaining;
-    res.run = synth::solve_design(solve_model, settings.design, res.backend, solver);
+    if (uses_alpha_search(settings, res.backend))
+      run_alpha_search(solve_model, settings, solver, res);
+    else
+      res.run = synth::solve_design(solve_model, settings.design, res.backend, solver);
   } else {
     res.run.backend = res.backend;
     res.run.result.status = synth::SolveStatus::TimeLimit;
     res.run.result.message = "the time limit was used up before the solve (by the beta search)";
     res.run.result.raw_status_name = "not run";
   }
-  res.finished = res.run.result.status == synth::SolveStatus::Optimal ||
-                 res.run.result.status == synth::SolveStatus::Feasible;
+  const synth::SolveStatus status = res.run.result.status;
+  // Finished: the backend decided (an optimum, a feasible point it could not improve, or
+  // infeasibility); anything else is a stopped run, never a design.
+  res.finished = status == synth::SolveStatus::Optimal || status == synth::SolveStatus::Feasible ||
+                 status == synth::SolveStatus::Infeasible;
   if (!res.run.has_design) {
     res.outcome = Outcome::NoDesign;
     res.verdict = verify::Verdict::Inconclusive;
     res.message = "the backend returned no usable point";
+    decide_infeasible(model, settings, res);
     res.timings.total_s = since(t0);
     return res;
   }
@@ -197,16 +384,37 @@ Result run_design(const TSModel& model, const Settings& settings) {
   }
   res.certificate = certify_or_inconclusive(model, g, settings.certify);
   res.point_verified = res.certificate.verdict == verify::Verdict::Verified;
+  // The margin objective of a homogeneous problem without bounds (nominal, dmvt) is unbounded:
+  // every margin is reached by scaling P and W, so the first point that verifies is the answer.
+  const bool homogeneous_unbounded = settings.design.objective == synth::Objective::Feasible &&
+                                     status == synth::SolveStatus::Unbounded && res.point_verified &&
+                                     !condition_info(settings.design.condition).has_beta;
+  if (homogeneous_unbounded) res.finished = true;
   res.verdict = res.finished ? res.certificate.verdict : verify::Verdict::Inconclusive;
   res.outcome = res.finished ? Outcome::Decided : Outcome::Stopped;
   res.message = res.finished ? res.certificate.message
-                             : std::string("the run was stopped (") + synth::to_string(res.run.result.status) +
+                             : std::string("the run was stopped (") + synth::to_string(status) +
                                    ") before the backend finished; not a design";
-  res.observer_proved = res.verified() && res.certificate.covers_observer;
+  res.observer_proved = res.verified() && res.certificate.observer_proved();
+  if (res.verified() && homogeneous_unbounded) {
+    res.optimality = "unbounded";
+  } else if (res.verified()) {
+    certify_interval(model, settings, g, res);
+    res.optimality = optimality(settings, res);
+  } else if (res.finished) {
+    decide_infeasible(model, settings, res);
+  }
   g.verdict = verify::to_string(res.verdict);
   g.margin = res.certificate.margin;
   res.limits = g.active_bounds;
   for (const std::string& c : formulation_caps(settings.design, g)) res.limits.push_back(c);
+  // The gains file carries what is known of the optimum (options: no schema change).
+  g.options["optimality"] = res.optimality;
+  if (res.interval)
+    g.options["objective_interval"] = {{"units", res.interval->units},
+                                       {"lower", json_number(res.interval->lower)},
+                                       {"upper", json_number(res.interval->upper)},
+                                       {"relative_width", json_number(res.interval->relative_width)}};
   res.timings.certify_s = since(t);
   res.timings.total_s = since(t0);
   g.total_time_s = res.timings.total_s;

@@ -328,6 +328,7 @@ Formulation build_formulation(const TSModel& model, const DesignSettings& settin
   // −[[(1 − 2αT)P, (P M_i)ᵀ], [P M_i, P]] with P M_i = P + T(P A_i − W_i C).
   if (settings.sample_time > 0.0) {
     const double T = settings.sample_time;
+    f.sample_time = T;
     for (int i = 0; i < rules; ++i) {
       const Mat& A = f.system_matrices[i];
       const int g = f.common_gain ? 0 : i;
@@ -356,6 +357,7 @@ Formulation build_formulation(const TSModel& model, const DesignSettings& settin
           K.block(0, n, n, n).col(a) += T * C.row(j).transpose();
         }
       if (f.t_var >= 0) bb.linear(f.t_var) -= Mat::Identity(2 * n, 2 * n);
+      f.discrete_blocks.push_back(static_cast<int>(pb.blocks.size()));
       pb.blocks.push_back(bb.finish(std::string("discrete ") + (info.on_jacobian_vertices ? "vertex " : "rule ") +
                                     std::to_string(i + 1)));
     }

@@ -1,4 +1,4 @@
-// The NLopt backend (DESIGN.md §4 "nlopt"): a formulation different from Ipopt's Cholesky slack,
+// The NLopt backend (docs/design.md §4 "nlopt"): a formulation different from Ipopt's Cholesky slack,
 // kept as a cross-check. Each block becomes one scalar inequality on its largest eigenvalue,
 //
 //   minimise cᵀx   subject to   g_k(x) = λ_max(M_k(x)) + ε <= 0   (k = 1 … K),   lo <= x <= hi,
@@ -13,7 +13,7 @@
 // element of the subdifferential. LMI optima usually sit exactly there (a block is active in
 // several directions at once), and that is the weakness of this formulation: NLopt's methods
 // assume smooth constraints. Plain SLSQP approaches such an optimum from the infeasible side and
-// stalls short of it; MMA and CCSAQ keep their iterates feasible and stall above it (DESIGN.md
+// stalls short of it; MMA and CCSAQ keep their iterates feasible and stall above it (docs/design.md
 // §4). Measured with the plain formulation (lipschitz min γ, SDP optimum by CSDP): SLSQP stopped
 // 0.23 % / 1.3 % / 1.6 % above the optimum on the FJRM (2, 16 rules) and a random 16-rule model.
 // It is accepted — the backend is a cross-check, not the fast path — and mitigated:
@@ -102,13 +102,14 @@ constexpr double kMuStart = 1e-3;
 /// Exact rounds of phase 2 at most while the last iterate keeps ending outside the blocks.
 constexpr int kMaxRounds = 30;
 
-/// The algorithms this backend offers (SolverSettings::algorithm); empty = the default.
-nlopt::algorithm parse_algorithm(const std::string& name) {
-  if (name.empty() || name == "LD_SLSQP") return nlopt::LD_SLSQP;
-  if (name == "LD_MMA") return nlopt::LD_MMA;
-  if (name == "LD_CCSAQ") return nlopt::LD_CCSAQ;
-  throw std::invalid_argument("solver setting 'algorithm' for the nlopt backend must be LD_SLSQP, "
-                              "LD_MMA or LD_CCSAQ, got '" + name + "'");
+/// NLopt's algorithm of NloptOptions::algorithm (validated).
+nlopt::algorithm algorithm_of(NloptOptions::Algorithm a) {
+  switch (a) {
+    case NloptOptions::Algorithm::LD_SLSQP: return nlopt::LD_SLSQP;
+    case NloptOptions::Algorithm::LD_MMA: return nlopt::LD_MMA;
+    case NloptOptions::Algorithm::LD_CCSAQ: return nlopt::LD_CCSAQ;
+  }
+  return nlopt::LD_SLSQP;
 }
 
 std::string result_name(nlopt::result r) {
@@ -404,6 +405,7 @@ SolveResult Solver::finish(SolveStatus st, const std::string& msg, const Vec& x)
   res.iterations = static_cast<int>(std::min<long>(evaluations_, std::numeric_limits<int>::max()));
   res.raw_status = static_cast<int>(last_result_);
   res.raw_status_name = result_name(last_result_);
+  res.stop_reason = StopReason::BackendReported;
   res.time_s = seconds_since(t0_);
   std::ostringstream m;
   m << nlopt_algorithm_to_string(static_cast<nlopt_algorithm>(algo_)) << log_.str() << "; " << msg
@@ -665,7 +667,7 @@ SolveResult NloptBackend::solve(const Problem& problem, const SolverSettings& se
   const auto t0 = Clock::now();
   problem.validate();
   settings.validate();
-  const nlopt::algorithm algo = parse_algorithm(settings.algorithm);
+  const nlopt::algorithm algo = algorithm_of(settings.nlopt.algorithm);
   const int n = problem.num_vars();
   if (settings.x0.size() != 0 && settings.x0.size() != n)
     throw std::invalid_argument("solver setting 'x0' has " + std::to_string(settings.x0.size()) +

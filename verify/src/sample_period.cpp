@@ -13,7 +13,7 @@
 // period: the certified set is an interval.
 
 #include "tsobs/verify/sample_period.hpp"
-#include "rounding.hpp"
+#include "tracked.hpp"
 #include "tsobs/model/condition.hpp"
 #include "tsobs/model/format.hpp"
 #include "tsobs/model/model_file.hpp"
@@ -44,6 +44,7 @@ void SamplePeriodSettings::validate() const {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// What the condition's error model needs, checked once (bad input, not a verdict).
 struct Problem {
@@ -62,9 +63,9 @@ struct Problem {
   std::string vertex_word;      ///< "rule" | "vertex"
 };
 
-Problem make_problem(const TSModel& model, const GainsFile& gains) {
+Problem make_problem(const TSModel& model, const GainsFile& gains, bool other_model) {
   model.validate();
-  if (!gains.model_fingerprint.empty() && gains.model_fingerprint != model_fingerprint(model))
+  if (!other_model && !gains.model_fingerprint.empty() && gains.model_fingerprint != model_fingerprint(model))
     throw GainsFileError("model_fingerprint: the gains file was designed for model " + gains.model_fingerprint + " ('" +
                          gains.model_name + "'), this model is " + model_fingerprint(model) + " ('" + model.name + "')");
   gains.validate(model.n(), model.p(), model.rules());
@@ -76,7 +77,10 @@ Problem make_problem(const TSModel& model, const GainsFile& gains) {
   }
   const int n = model.n();
   Problem pb{model, gains, *info, 0.5 * (gains.P + gains.P.transpose()), {}, {}, false, {}, {}, {}, kNaN, {0.0, 0.0}, 1.0, ""};
-  pb.continuous = certify(model, gains, CertifySettings{0, 1, 10.0});
+  CertifySettings cs;
+  cs.random_combinations = 0;  // only the verdict and what it covers are used
+  cs.other_model = other_model;
+  pb.continuous = certify(model, gains, cs);
   pb.P_chol.compute(pb.P);
   const std::vector<Mat>& sys = info->on_jacobian_vertices ? model.jacobian_vertices : model.A;
   if (info->on_jacobian_vertices && sys.empty())
@@ -299,6 +303,8 @@ bool prove_at(const Problem& pb, DiscreteMethod method, double T, double c, cons
   return ok && out.margin >= margin_factor * out.proof_bound;
 }
 
+bool model_gives_vertices(const Problem& pb) { return pb.model.jacobian_vertices_from == Provenance::Given; }
+
 /// What the discrete certificate covers: the continuous guarantee's conditions (measured
 /// premises; β* >= β_req; the Jacobian box's domain), which hold at the samples as they hold in
 /// continuous time, and for RK4 at the stage points too.
@@ -337,11 +343,15 @@ void state_coverage(const Problem& pb, DiscreteMethod method, SamplePeriodCertif
                       " ||e_k|| (S-procedure, multiplier T sigma), " + err + "; continuous: " + cont.guarantee;
       break;
     case ObserverCoverage::JacobianBox:
-      out.covers_observer = true;
-      out.guarantee = "the Jacobian box covers f(x) - f(x^) on the domain: the observer is proved at the samples, " + err +
-                      ", while x_k, x^_k" + stage + " stay in the domain the box was built on";
+      out.covers_observer = cont.covers_observer;
+      out.guarantee = std::string(model_gives_vertices(pb) ? "with the given Jacobian vertices covering"
+                                                           : "the certified Jacobian box covers") +
+                      " f(x) - f(x^) on the domain: the observer is proved at the samples, " + err + ", while x_k, x^_k" +
+                      stage + " stay in the domain the box was built on";
       break;
   }
+  // The sampled guarantee rests on what the continuous one rests on.
+  if (out.covers_observer) out.assumptions = cont.assumptions;
 }
 
 std::string defect_note(DiscreteMethod method, double rho) {
@@ -360,7 +370,7 @@ SamplePeriodCertificate certify_sample_period(const TSModel& model, const GainsF
                                               const SamplePeriodSettings& settings) {
   settings.validate();
   validate_sample_time(T, "sample_time");
-  const Problem pb = make_problem(model, gains);
+  const Problem pb = make_problem(model, gains, settings.other_model);
   SamplePeriodCertificate out;
   out.sample_time = T;
   out.method = settings.method;
@@ -419,7 +429,7 @@ SamplePeriodCertificate certify_sample_period(const TSModel& model, const GainsF
 
 MaxSampleTime max_sample_time(const TSModel& model, const GainsFile& gains, const SamplePeriodSettings& settings) {
   settings.validate();
-  const Problem pb = make_problem(model, gains);
+  const Problem pb = make_problem(model, gains, settings.other_model);
   MaxSampleTime out;
   out.method = settings.method;
   const DiscreteMethod method = settings.method;

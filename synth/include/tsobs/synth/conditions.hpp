@@ -82,6 +82,10 @@ struct Formulation {
   int alpha_var = -1;  ///< α (MaxAlpha)
   /// Names of the blocks that are bounds (to report which are active).
   std::vector<int> bound_blocks;
+  /// The Euler discrete observer's blocks (DesignSettings::sample_time; empty without): α enters
+  /// them as 2αT·P in the (1,1) block, where the rule blocks have 2αP.
+  std::vector<int> discrete_blocks;
+  double sample_time = 0.0;
   /// Fixed values used when not variables.
   double alpha_fixed = 0.0;
   double gamma_fixed = 0.0;

@@ -45,6 +45,9 @@ struct SamplePeriodSettings {
   long max_rk4_search_tuples = 4096;
   /// max_sample_time: the bisection stops when hi/lo − 1 falls below this.
   double relative_precision = 1e-4;
+  /// The model is not the one the gains were designed for (`verify --against`): as
+  /// CertifySettings::other_model, its fingerprint may differ and the model's own bounds are used.
+  bool other_model = false;
   /// Throws std::invalid_argument naming the field.
   void validate() const;
 };
@@ -72,6 +75,11 @@ struct SamplePeriodCertificate {
   /// continuous guarantee (measured premises, β* >= β_req, the Jacobian box's domain).
   bool covers_observer = false;
   std::string guarantee;
+  /// The continuous guarantee's assumptions (Certificate::assumptions: numbers the model file
+  /// gives that tsobs neither proved nor contradicted), which the sampled one rests on as well.
+  std::vector<std::string> assumptions;
+  /// Verified, covering the observer, without assumptions: the only state reported as proved.
+  bool observer_proved() const { return verdict == Verdict::Verified && covers_observer && assumptions.empty(); }
   /// How the plant's motion between samples enters (the ball the error converges to).
   std::string defect_note;
 };

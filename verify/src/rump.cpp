@@ -1,65 +1,18 @@
-// The rounding-aware arithmetic of verify's proofs (docs/design.md §6.1): Tracked matrices
-// (value + entrywise bound of the distance to the exact matrix) and Rump's Cholesky test.
-#include "rounding.hpp"
+// Rump's Cholesky test (docs/design.md §6.1): the proof that a symmetric matrix, known up to a
+// bounded error (tracked.hpp), is positive definite.
+#include "tracked.hpp"
 #include "tsobs/model/format.hpp"
 
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace tsobs::verify {
 
 namespace detail {
-
-double gamma_k(int k) {
-  const double ku = static_cast<double>(k) * kU;
-  return ku / (1.0 - ku);
-}
-
-Tracked exact(const Mat& m) { return {m, Mat::Zero(m.rows(), m.cols())}; }
-
-Tracked transpose(const Tracked& x) { return {x.v.transpose(), x.r.transpose()}; }
-
-Tracked mul(const Tracked& x, const Tracked& y) {
-  const Eigen::Index rows = x.v.rows(), cols = y.v.cols(), k = x.v.cols();
-  Mat z(rows, cols);
-  for (Eigen::Index i = 0; i < rows; ++i)
-    for (Eigen::Index j = 0; j < cols; ++j) {
-      double s = 0.0;
-      for (Eigen::Index l = 0; l < k; ++l) s += x.v(i, l) * y.v(l, j);
-      z(i, j) = s;
-    }
-  const Mat ax = x.v.cwiseAbs(), ay = y.v.cwiseAbs();
-  Mat r = gamma_k(static_cast<int>(k)) * (ax * ay) + x.r * ay + ax * y.r + x.r * y.r;
-  r.array() += static_cast<double>(k) * kEta;
-  return {z, r};
-}
-
-Tracked add(const Tracked& x, const Tracked& y, double sign) {
-  Mat z = x.v + sign * y.v;
-  Mat r = kU * (x.v.cwiseAbs() + y.v.cwiseAbs()) + x.r + y.r;
-  return {z, r};
-}
-
-Tracked scale(const Scalar& s, const Tracked& x) {
-  Mat z = s.value * x.v;
-  const Mat ax = x.v.cwiseAbs();
-  Mat r = kU * std::abs(s.value) * ax + std::abs(s.value) * x.r + s.err * (ax + x.r);
-  r.array() += kEta;
-  return {z, r};
-}
-
-Tracked block2x2(const Tracked& a, const Tracked& b, const Tracked& c, const Tracked& d) {
-  const Eigen::Index n1 = a.v.rows(), n2 = d.v.rows();
-  Tracked m{Mat(n1 + n2, n1 + n2), Mat(n1 + n2, n1 + n2)};
-  m.v << a.v, b.v, c.v, d.v;
-  m.r << a.r, b.r, c.r, d.r;
-  return m;
-}
-
-Tracked symmetric_part(const Tracked& x) { return scale({0.5, 0.0}, add(x, transpose(x))); }
 
 // ---------------------------------------------------------------------------------------------
 // Rump's test.
@@ -142,7 +95,7 @@ BlockCheck check_negative_definite(const std::string& name, const Tracked& m) {
   bc.name = name;
   const Mat& M = m.v;
   if (!M.allFinite() || !m.r.allFinite()) {
-    bc.lambda_max = kNaN;
+    bc.lambda_max = std::numeric_limits<double>::quiet_NaN();
     bc.proof_bound = std::numeric_limits<double>::infinity();
     return bc;
   }
