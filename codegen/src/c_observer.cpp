@@ -130,7 +130,7 @@ CObserver generate_c_observer(const TSModel& model, const GainsFile& gains, cons
     throw std::invalid_argument("MODEL: the plant of '" + model.name +
                                 "' cannot be written as C (it has no C source for its premise values" +
                                 std::string(needs_f ? " and f(x, u)" : "") +
-                                "); export-c supports the built-in FJRM and premises linear in the state");
+                                "); export-c supports the built-in FJRM, plant files and premises linear in the state");
   const bool ts_f = common && (!model.plant || !plant_c->f);  // f is the T-S model itself
 
   const double T = settings.sample_time;

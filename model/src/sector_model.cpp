@@ -90,6 +90,22 @@ class SectorPlant final : public Plant {
     for (std::size_t j = 0; j < prem_.size(); ++j) q(static_cast<Eigen::Index>(j)) = prem_[j].eval(v.data());
     return q;
   }
+  /// The premise and f tapes as C (Tape::c_statements), each in a block of its own; the
+  /// variables as premises() and f() fill them (premises: u = 0, any further variable 0).
+  std::optional<PlantCSource> c_source(const CCode& code) const override {
+    std::vector<std::string> xu(static_cast<std::size_t>(vars_), code.literal(0.0));
+    for (int k = 0; k < n_; ++k) xu[static_cast<std::size_t>(k)] = "x[" + std::to_string(k) + "]";
+    std::vector<std::string> x_only = xu;
+    for (int k = 0; k < m_; ++k) xu[static_cast<std::size_t>(n_ + k)] = "u[" + std::to_string(k) + "]";
+    PlantCSource out;
+    for (std::size_t j = 0; j < prem_.size(); ++j)
+      out.premises += "  {\n" + prem_[j].c_statements(code, x_only, "q[" + std::to_string(j) + "]") + "  }\n";
+    std::string f;
+    for (int k = 0; k < n_; ++k)
+      f += "  {\n" + f_[static_cast<std::size_t>(k)].c_statements(code, xu, "dx[" + std::to_string(k) + "]") + "  }\n";
+    out.f = f;
+    return out;
+  }
 
  private:
   std::vector<double> vars(const Vec& x, const Vec& u) const {

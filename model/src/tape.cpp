@@ -264,6 +264,82 @@ T Tape::run(const T* vars) const {
   return st[0];
 }
 
+// The C twin of run<double>: the stack slots become locals, each assigned once, so every
+// intermediate is rounded to the type as the tape rounds it, and sums and products keep its left
+// to right order (C's + and * associate to the left). The library calls are the ones std:: makes
+// for a double (glibc's), with two exceptions a C compiler would otherwise introduce: it rewrites
+// pow(a, 2.0) with a constant exponent as a·a, which differs from glibc's pow in the last bit for
+// about one argument in a thousand, so the operands of pow pass through volatile locals (read at
+// run time, never folded); and sin and cos of one argument may become sincos, which gives glibc's
+// sin and cos bits.
+std::string Tape::c_statements(const CCode& code, const std::vector<std::string>& vars, const std::string& out,
+                               const std::string& prefix) const {
+  const std::string R = code.real();
+  auto L = [&](double v) { return code.literal(v); };
+  std::vector<std::string> st;  // the C name of each stack slot
+  std::string s;
+  int next = 0;
+  auto fresh = [&](const std::string& value) {
+    const std::string name = prefix + std::to_string(next++);
+    s += "    const " + R + " " + name + " = " + value + ";\n";
+    return name;
+  };
+  auto fold = [&](int count, const char* op) {
+    std::string e = st[st.size() - static_cast<std::size_t>(count)];
+    for (std::size_t k = st.size() - static_cast<std::size_t>(count) + 1; k < st.size(); ++k) e += std::string(" ") + op + " " + st[k];
+    st.resize(st.size() - static_cast<std::size_t>(count));
+    st.push_back(fresh(e));
+  };
+  auto power = [&](const std::string& base, const std::string& exponent) {
+    const std::string b = prefix + std::to_string(next++) + "b", k = prefix + std::to_string(next++) + "k";
+    s += "    volatile " + R + " " + b + " = " + base + ", " + k + " = " + exponent + ";\n";
+    return fresh(code.fn("pow") + "(" + b + ", " + k + ")");
+  };
+  for (const Instr& i : code_) {
+    switch (i.op) {
+      case Op::Const: st.push_back(L(i.point)); break;
+      case Op::Var:
+        if (i.arg < 0 || static_cast<std::size_t>(i.arg) >= vars.size())
+          throw std::invalid_argument("Tape::c_statements: variable " + std::to_string(i.arg) + " has no C expression");
+        st.push_back(vars[static_cast<std::size_t>(i.arg)]);
+        break;
+      case Op::Add: fold(i.arg, "+"); break;
+      case Op::Mul: fold(i.arg, "*"); break;
+      case Op::PowInt: st.back() = power(st.back(), L(static_cast<double>(i.arg))); break;
+      case Op::Pow: {
+        const std::string y = st.back();
+        st.pop_back();
+        st.back() = power(st.back(), y);
+        break;
+      }
+      default: {
+        const std::string a = st.back();
+        const std::string one = L(1.0), zero = L(0.0);  // sinc(0) = 1, as interval.cpp's sinc
+        auto f = [&](const char* name) { return code.fn(name) + "(" + a + ")"; };
+        std::string e;
+        switch (i.op) {
+          case Op::Sqrt: e = f("sqrt"); break;
+          case Op::Exp: e = f("exp"); break;
+          case Op::Log: e = f("log"); break;
+          case Op::Sin: e = f("sin"); break;
+          case Op::Cos: e = f("cos"); break;
+          case Op::Tan: e = f("tan"); break;
+          case Op::Tanh: e = f("tanh"); break;
+          case Op::Abs: e = f("fabs"); break;
+          case Op::Sinc: e = "(" + a + " == " + zero + " ? " + one + " : " + f("sin") + " / " + a + ")"; break;
+          // sign and dsinc occur only in derivatives, which no generated observer evaluates.
+          default: throw std::logic_error("Tape::c_statements: an operation of derivatives only");
+        }
+        st.back() = fresh(e);
+        break;
+      }
+    }
+  }
+  if (st.size() != 1) throw std::logic_error("Tape::c_statements: the tape leaves " + std::to_string(st.size()) + " values");
+  s += "    " + out + " = " + st.back() + ";\n";
+  return s;
+}
+
 double Tape::eval(const double* vars) const { return run(vars); }
 Interval Tape::eval(const Interval* vars) const { return run(vars); }
 

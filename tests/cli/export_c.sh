@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The generated C observer used as a user would (issue 19 item 4, docs/design.md §12): for the FJRM
-# twist and encoder designs and a general model,
+# twist and encoder designs, a general model and two plant files,
 #  1. tsobs export-c writes NAME.h / NAME.c, which compile with gcc -std=c99 -Wall -Wextra -Werror
 #     -pedantic and as C++ (g++ -x c++, same warnings), linked with a small driver
 #     (tests/codegen/driver.c);
@@ -111,6 +111,30 @@ run_case encoder-rk4 "$EX/fjrm-encoder.json" "$EX/fjrm-encoder.gains.json" 1e-3 
 expect_exit 0 "verified" -- "$TSOBS" design "$EX/two-rule.json" --condition nominal --alpha 0.5 --bound-w 3 \
   --output "$TMP/two-rule.gains.json"
 run_case two-rule-euler "$EX/two-rule.json" "$TMP/two-rule.gains.json" 0.01 euler u_u y_y 2 10
+
+# Plant files (expression premises, the sector model): the plant's premises and f are written from
+# its expression tapes (Tape::c_statements). "zoo" uses every function of the grammar (sin(3 x1)/x1
+# becomes sinc; (x1 + 2)^q a pow with a parameter exponent), with nominal (the observer evaluates
+# the premises) and dmvt (it copies f); the Van der Pol oscillator's x1^2 (an integer pow, whose
+# operands pass through volatile locals) with dmvt and RK4.
+cat >"$TMP/zoo.json" <<'JSON'
+{ "name": "zoo", "states": ["x1", "x2"], "inputs": ["u"], "outputs": ["y"],
+  "parameters": { "k": 0.1, "q": 1.5 },
+  "A": [["-1", "k*tanh(x1)"],
+        ["k*cos(x1)*exp(x1/4) + 0.05*sin(3*x1)/x1",
+         "-2 - k*sqrt(x1^2 + 1)*log(3 + x1) + 0.05*tan(x1/3) + 0.05*abs(x1) + 0.01*(x1 + 2)^q"]],
+  "B": [[0], [1]], "C": [[1, 0]],
+  "domain": { "x1": [-1, 1], "x2": [-2, 2] }, "input_range": [-1, 1] }
+JSON
+expect_exit 0 "verified" -- "$TSOBS" design "$TMP/zoo.json" --condition nominal --alpha 0.5 --bound-w 10 --no-robustness \
+  --output "$TMP/zoo-nominal.gains.json"
+run_case zoo-nominal-euler "$TMP/zoo.json" "$TMP/zoo-nominal.gains.json" 1e-2 euler u_u y_y 2 5
+expect_exit 0 "verified" -- "$TSOBS" design "$TMP/zoo.json" --condition dmvt --alpha 0.5 --no-robustness \
+  --output "$TMP/zoo-dmvt.gains.json"
+run_case zoo-dmvt-euler "$TMP/zoo.json" "$TMP/zoo-dmvt.gains.json" 1e-2 euler u_u y_y 2 5
+expect_exit 0 "verified" -- "$TSOBS" design "$EX/vanderpol.json" --condition dmvt --alpha 5 --no-robustness \
+  --output "$TMP/vanderpol.gains.json"
+run_case vanderpol-rk4 "$EX/vanderpol.json" "$TMP/vanderpol.gains.json" 5e-3 rk4 u_u y_y 2 5
 
 # Nothing lost: a refused export (a design that is not verified) leaves the existing files alone.
 KEEP=$TMP/keep

@@ -17,6 +17,7 @@
 // Limits that keep any input cheap (the model-file fuzzer reaches this parser): 4000 characters,
 // nesting 64 deep; integer exponents up to 64 are kept exact, larger constants are doubles.
 
+#include "tsobs/model/c_code.hpp"
 #include "tsobs/model/interval.hpp"
 
 #include <cstddef>
@@ -93,6 +94,12 @@ class Tape {
   Interval eval(const Interval* vars) const;
   const std::vector<int>& variables() const { return variables_; }
   bool is_constant() const { return variables_.empty(); }
+  /// The tape as C99 statements for generated observers (tsobs export-c, docs/design.md §12.7):
+  /// one local `PREFIXk` per instruction, in the tape's order, ending with `out = …;`. In double
+  /// precision, compiled without contraction, they give the bits of eval(vars). vars: the C
+  /// expression of each variable of the space (at least as many as the tape reads).
+  std::string c_statements(const CCode& code, const std::vector<std::string>& vars, const std::string& out,
+                           const std::string& prefix = "t") const;
 
   enum class Op : unsigned char { Const, Var, Add, Mul, PowInt, Pow, Sqrt, Exp, Log, Sin, Cos, Tan, Tanh, Abs, Sign, Sinc, Dsinc };
   struct Instr {
