@@ -240,7 +240,7 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
     rep << "Optimum: unbounded - the problem is homogeneous without bounds (every margin is reached by scaling P "
            "and the gains); the design above is the first point that verifies\n";
   } else if (r.verified() && s.design.objective != synth::Objective::Feasible) {
-    rep << "Optimum: " << r.optimality << " - no certified bound on the other side (the run has no dual point)\n";
+    rep << "Optimum: " << r.optimality << " - no certified bound on the other side (the run has no dual point that verify can re-check)\n";
   }
   rep << "Observer guarantee: " << (r.verified() && r.finished ? cert.headline() : std::string("NOT proved")) << " - "
       << (r.verdict == verify::Verdict::Infeasible ? std::string("no design exists")

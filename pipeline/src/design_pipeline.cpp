@@ -132,7 +132,7 @@ void beta_required(const TSModel& model, const Settings& s, double time_left, Re
 }
 
 /// The run's dual certificate candidate for `purpose`, made provable (provable_psd on each
-/// multiplier), or nullopt when the run has no dual point.
+/// multiplier), or nullopt when the run has no dual point that verify can re-check (synth::dual_certificate).
 std::optional<LmiCertificate> provable_certificate(const TSModel& model, const Settings& s, const synth::DesignRun& run,
                                                    synth::CertificatePurpose purpose) {
   std::optional<LmiCertificate> c = synth::dual_certificate(model, s.design, run, purpose);

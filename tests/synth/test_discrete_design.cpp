@@ -1,15 +1,17 @@
 // The Euler discrete observer's blocks in the design problem (DesignSettings::sample_time,
-// docs/design.md §12): the block against its dense formula, the settings it refuses, and a design
-// for a period that the continuous design alone does not reach, checked by verify's independent
-// sample-period certificate.
+// docs/design.md §12.8): the block against its dense formula, the settings it refuses, a design
+// for a period that the continuous design alone does not reach, and the largest decay rate with
+// the blocks, each checked by verify's independent sample-period certificate.
 
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/synth/conditions.hpp"
 #include "tsobs/synth/design.hpp"
+#include "tsobs/synth/max_alpha.hpp"
 #include "tsobs/verify/sample_period.hpp"
 
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <random>
 #include <string>
 
@@ -94,4 +96,38 @@ TEST_CASE("discrete design: a period the continuous design does not reach, certi
   // The design's blocks give rho^2 <= 1 - 2 alpha T with margin epsilon; the certificate proves
   // 0.99 of the best rate of the design's P, so at least 0.99 * 2 alpha.
   CHECK(1.0 - designed.rho * designed.rho >= 0.99 * 2.0 * s.alpha * T);
+}
+
+TEST_CASE("discrete design: max-alpha with the discrete blocks closes its bracket, verify certifies the period",
+          "[problem][discrete]") {
+  // The margin's slope on a discrete block is 2T tr(Z11 P) (alpha enters as 2 alpha T P there),
+  // not the rule blocks' 2 tr(Z11 P): with the rule blocks' slope the Newton steps from the
+  // feasible side are ~1/T too short and the search creeps until its 40 solves run out. With it,
+  // two-rule at T = 0.05 s closes in 17 solves at alpha* ~ 8.75 (20 continuous-only).
+  const TSModel m = two_rule();
+  synth::DesignSettings s;
+  s.condition = synth::Condition::Nominal;
+  s.objective = synth::Objective::MaxAlpha;
+  const double T = 0.05;
+  s.sample_time = T;
+  const synth::AlphaSearch a = synth::search_max_alpha(m, s, "barrier");
+  INFO(a.message);
+  REQUIRE(a.design.has_design);
+  CHECK_FALSE(a.stopped);
+  REQUIRE(std::isfinite(a.alpha_hi));
+  // Closed to the width of a certified optimum (pipeline::Settings::optimal_width, 1e-5 relative):
+  // the search aims at 1e-6 but may end just above a probe that was neither feasible nor refuted.
+  CHECK(a.alpha_hi - a.alpha_lo <= 1e-5 * a.alpha_lo);
+  CHECK(a.probes.size() <= 30);
+  // The blocks cap alpha below 1/(2T) (rho^2 = 1 - 2 alpha T >= 0) and below the continuous alpha*.
+  CHECK(a.alpha_lo < 1.0 / (2.0 * T));
+  synth::DesignSettings fs = s;
+  fs.objective = synth::Objective::Feasible;
+  fs.alpha = a.alpha_lo;
+  GainsFile gains = synth::to_gains_file(m, fs, a.design);
+  REQUIRE(verify::certify(m, gains).verdict == verify::Verdict::Verified);
+  const verify::SamplePeriodCertificate sp = verify::certify_sample_period(m, gains, T);
+  INFO(sp.message);
+  REQUIRE(sp.verdict == verify::Verdict::Verified);
+  CHECK(1.0 - sp.rho * sp.rho >= 0.99 * 2.0 * a.alpha_lo * T);
 }
