@@ -41,12 +41,19 @@ JSON
 expect_exit 0 "proved, assuming beta_req <= 0.5 as given" -- "$TSOBS" design "$TMP/nodomain.json" -c lipschitz --output "$TMP/nd.gains.json"
 out=$("$TSOBS" verify "$TMP/nodomain.json" "$TMP/nd.gains.json" --json)
 check "no domain: observer_proved false, one assumption" [ "$(jq '.observer_proved == false and (.assumptions | length) == 1' <<<"$out")" = true ]
+# The sampled guarantee rests on the same given number (docs/design.md §12.5).
+out=$("$TSOBS" verify "$TMP/nodomain.json" "$TMP/nd.gains.json" --sample-time 0.001 --json)
+check "no domain, sampled: verified, observer_proved false, the same assumption" \
+  [ "$(jq '.sample_time_verdict == "verified" and .sample_period.observer_proved == false and .sample_period.assumptions == .assumptions' <<<"$out")" = true ]
 
 # verify --against: the same gains on Van der Pol with mu = 1.2 (another fingerprint).
 expect_exit 0 "" -- "$TSOBS" design "$EX/vanderpol.json" -c dmvt --alpha 5 --output "$TMP/v.gains.json"
 sed 's/"mu": 1.0/"mu": 1.2/' "$EX/vanderpol.json" > "$TMP/v12.json"
 expect_exit 0 "differs from the gains file's" -- "$TSOBS" verify "$EX/vanderpol.json" "$TMP/v.gains.json" --against "$TMP/v12.json"
 expect_exit 2 "model_fingerprint" -- "$TSOBS" verify "$TMP/v12.json" "$TMP/v.gains.json"
+# --against with --sample-time: the period is certified on the other model's rules too.
+out=$("$TSOBS" verify "$EX/vanderpol.json" "$TMP/v.gains.json" --against "$TMP/v12.json" --sample-time 0.001 --json)
+check "--against --sample-time: the period certified on mu = 1.2" [ "$(jq -r .sample_time_verdict <<<"$out")" = verified ]
 sed 's/"mu": 1.0/"mu": 3.0/' "$EX/vanderpol.json" > "$TMP/v3.json"
 expect_exit 1 "" -- "$TSOBS" verify "$EX/vanderpol.json" "$TMP/v.gains.json" --against "$TMP/v3.json"
 # The robustness report names the parameter.

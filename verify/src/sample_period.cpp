@@ -337,7 +337,10 @@ void state_coverage(const Problem& pb, DiscreteMethod method, SamplePeriodCertif
       break;
     case ObserverCoverage::BetaBound:
       out.covers_observer = cont.covers_observer;
-      out.guarantee = std::string(cont.covers_observer ? "the observer is proved at the samples: " : "the observer is NOT proved: ") +
+      out.guarantee = std::string(!cont.covers_observer       ? "the observer is NOT proved: "
+                                  : cont.assumptions.empty() ? "the observer is proved at the samples: "
+                                                             : "the observer is proved at the samples, assuming what the "
+                                                               "continuous guarantee assumes: ") +
                       "the discrete map contracts for every mismatch with ||Delta_k|| <= " +
                       (pb.beta < pb.gains.beta ? "beta_req = " : "beta* = ") + fmt(pb.beta, 6) +
                       " ||e_k|| (S-procedure, multiplier T sigma), " + err + "; continuous: " + cont.guarantee;
