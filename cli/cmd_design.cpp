@@ -16,6 +16,7 @@
 #include "commands.hpp"
 #include "design_options.hpp"
 #include "print.hpp"
+#include "sample_period_report.hpp"
 
 #include "tsobs/model/certificate_file.hpp"
 #include "tsobs/model/condition.hpp"
@@ -263,7 +264,7 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
     rep << "Optimum: unbounded - the problem is homogeneous without bounds (every margin is reached by scaling P "
            "and the gains); the design above is the first point that verifies\n";
   } else if (r.verified() && s.design.objective != synth::Objective::Feasible) {
-    rep << "Optimum: " << r.optimality << " - no certified bound on the other side (the run has no dual point)\n";
+    rep << "Optimum: " << r.optimality << " - no certified bound on the other side (the run has no dual point that verify can re-check)\n";
   }
   rep << "Observer guarantee: " << (r.verified() && r.finished ? cert.headline() : std::string("NOT proved")) << " - "
       << (r.verdict == verify::Verdict::Infeasible ? std::string("no design exists")
@@ -287,6 +288,31 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
   j["objective_upper"] = r.interval ? json_number(r.interval->upper) : nlohmann::json(nullptr);
   j["objective_relative_width"] = r.interval ? json_number(r.interval->relative_width) : nlohmann::json(nullptr);
   j["objective_units"] = r.interval ? nlohmann::json(r.interval->units) : nlohmann::json(nullptr);
+}
+
+/// The discrete observer of a verified design (docs/design.md §12): designed for (its Euler vertex
+/// blocks were part of the problem) or not, the period is certified from the gains alone. True
+/// when certified (or not asked for).
+bool report_sample_period(std::ostream& rep, nlohmann::json& j, const TSModel& model, const pipeline::Result& r,
+                          const DesignCommand& o) {
+  if (!o.d.sample_time) return true;
+  if (!r.verified()) {
+    rep << "Sample period: not certified (the design is not verified)\n";
+    j["sample_time_verdict"] = verify::to_string(verify::Verdict::Inconclusive);
+    j["max_sample_time"] = nullptr;
+    return false;
+  }
+  const SamplePeriodReport sp =
+      run_sample_period(model, *r.gains, *o.d.sample_time, verify::parse_discrete_method(o.d.method, "--method"));
+  rep << (o.d.designs_for_sample_time()
+              ? "Sample period: designed for (the Euler vertex blocks M_i'PM_i <= (1 - 2 alpha T)P were part of the "
+                "problem), certified from the gains:\n"
+              : "Sample period: not designed for (the discrete blocks are LMIs for Euler with nominal or dmvt only), "
+                "certified after the design:\n");
+  j["designed_for_sample_time"] = o.d.designs_for_sample_time();
+  print_sample_period(rep, sp);
+  j.update(sample_period_json(sp));
+  return sp.at.verdict == verify::Verdict::Verified;
 }
 
 int run_design(const DesignCommand& o) {
@@ -325,6 +351,7 @@ int run_design(const DesignCommand& o) {
       rep << "State scaling: identity (balancing found nothing to scale)\n";
   }
 
+  bool sampled_ok = !o.d.sample_time;  // a period asked for must be certified too
   if (r.outcome == pipeline::Outcome::NotDetectable) {
     report_not_detectable(rep, j, r, o, info.on_jacobian_vertices);
   } else {
@@ -371,12 +398,16 @@ int run_design(const DesignCommand& o) {
     } else {
       report_design(rep, j, r, settings);
       if (r.verified() && o.robustness) robustness_s = report_robustness(rep, j, model, r, settings);
-      if (r.verified() && !o.output.empty()) {
+      sampled_ok = report_sample_period(rep, j, model, r, o);
+      if (r.verified() && sampled_ok && !o.output.empty()) {
         write_gains_file_atomic(o.output, *r.gains);
         rep << "Gains written to " << o.output << "\n";
         j["gains_file"] = o.output;
       } else if (!o.output.empty()) {
-        rep << "Gains file not written: " << (r.finished ? "the design is not verified" : "the run did not finish")
+        rep << "Gains file not written: "
+            << (!r.finished    ? "the run did not finish"
+                : !r.verified() ? "the design is not verified"
+                                : "the sample period asked for is not certified")
             << " (" << o.output << " left untouched).\n";
       }
     }
@@ -414,7 +445,7 @@ int run_design(const DesignCommand& o) {
                   {"robustness_s", robustness_s},           {"total_s", r.timings.total_s}};
   if (o.json) std::cout << j.dump(2) << "\n"; else std::cout << rep.str();
   if (!o.report_path.empty()) write_text_file_atomic(o.report_path, rep.str());
-  return r.verified() ? kExitOk : kExitNotVerified;
+  return r.verified() && sampled_ok ? kExitOk : kExitNotVerified;
 }
 
 struct ExportCommand {

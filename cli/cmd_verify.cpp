@@ -1,8 +1,11 @@
-// tsobs verify MODEL GAINS [--json]: the solver-independent certificate of docs/design.md §6.
-// Exit 0 verified, 1 not verified, 2 bad input (another model's gains, corrupt file, ...).
+// tsobs verify MODEL GAINS [--sample-time TS [--method euler|rk4]] [--json]: the solver-independent
+// certificate of docs/design.md §6, and with --sample-time the sample-period certificate of the
+// discrete observer (§12). Exit 0 verified (both, with --sample-time), 1 not verified, 2 bad input
+// (another model's gains, corrupt file, ...).
 #include "commands.hpp"
 #include "design_options.hpp"
 #include "print.hpp"
+#include "sample_period_report.hpp"
 
 #include "tsobs/model/certificate_file.hpp"
 #include "tsobs/model/gains_file.hpp"
@@ -25,6 +28,7 @@ struct VerifyOptions {
   bool json = false;
   int combinations = 200;
   std::uint64_t seed = 1;
+  SampleTimeOptions sampling;
   std::string against;
 };
 
@@ -86,6 +90,9 @@ int run_verify(const VerifyOptions& o) {
   const verify::Certificate c = verify::certify(target, g, cs);
   const std::string other_fp = o.against.empty() ? "" : model_fingerprint(other);
   const bool proved = c.verdict == verify::Verdict::Verified && c.observer_proved();
+  std::optional<SamplePeriodReport> sp;
+  if (o.sampling.sample_time)
+    sp = run_sample_period(target, g, *o.sampling.sample_time, method_of(o.sampling), !o.against.empty());
   if (o.json) {
     nlohmann::json j = {{"verdict", verify::to_string(c.verdict)},
                         {"message", c.message},
@@ -106,6 +113,7 @@ int run_verify(const VerifyOptions& o) {
                         {"blocks", nlohmann::json::array()}};
     for (const auto& b : c.blocks)
       j["blocks"].push_back({{"name", b.name}, {"lambda_max", b.lambda_max}, {"proof_bound", b.proof_bound}, {"proved", b.proved}});
+    if (sp) j.update(sample_period_json(*sp));
     std::cout << j.dump(2) << "\n";
   } else {
     std::cout << "Verify " << o.gains_path << " against " << target.name << " (condition " << g.condition << ", "
@@ -126,8 +134,10 @@ int run_verify(const VerifyOptions& o) {
     std::cout << "Verdict: " << verify::to_string(c.verdict) << " - " << c.message << "\n";
     std::cout << "Observer guarantee: " << (c.verdict == verify::Verdict::Verified ? c.headline() : std::string("NOT proved"))
               << " - " << c.guarantee << "\n";
+    if (sp) print_sample_period(std::cout, *sp);
   }
-  return c.verdict == verify::Verdict::Verified ? kExitOk : kExitNotVerified;
+  const bool sampled_ok = !sp || sp->at.verdict == verify::Verdict::Verified;
+  return c.verdict == verify::Verdict::Verified && sampled_ok ? kExitOk : kExitNotVerified;
 }
 
 }  // namespace
@@ -139,6 +149,9 @@ Runner add_verify(CLI::App& app) {
   app.add_option("--combinations", o->combinations, "Random convex combinations of the rules to check")
       ->check(integer_at_least("the number of combinations", 0));
   app.add_option("--seed", o->seed, "Seed of the random combinations")->check(integer_at_least("the seed", 0));
+  add_sample_time_options(app, o->sampling,
+                          "Also certify the discrete observer at this sample period [s] (docs/design.md §12) and "
+                          "search the largest certified period; with --against, on the other model");
   app.add_option("--against", o->against,
                  "Re-prove the gains (designed for MODEL) on this other model file, e.g. the plant with changed "
                  "parameters; its fingerprint may differ")

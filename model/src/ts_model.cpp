@@ -88,6 +88,17 @@ class LinearPremiseTsPlant final : public Plant {
   int inputs() const override { return model_.m(); }
   Vec f(const Vec& x, const Vec& u) const override { return model_.ts_rhs(x, u); }
   Vec premises(const Vec& x) const override { return model_.premise_values(x); }
+  // q_j = Σ_a coeffs_j(a)·x(a), summed as premise_values sums it; f is the T-S model itself.
+  std::optional<PlantCSource> c_source(const CCode& code) const override {
+    PlantCSource out;
+    for (std::size_t j = 0; j < model_.premises.size(); ++j) {
+      out.premises += "  {\n    " + code.real() + " s = " + code.literal(0.0) + ";\n";
+      for (Eigen::Index a = 0; a < model_.n(); ++a)
+        out.premises += "    s += " + code.literal(model_.premises[j].coeffs(a)) + " * x[" + std::to_string(a) + "];\n";
+      out.premises += "    q[" + std::to_string(j) + "] = s;\n  }\n";
+    }
+    return out;
+  }
 
   // Analytic Jacobian of f = Σ_i h_i(Q(x)) (A_i x + B_i u), h_i = Π_j L(b_ij, Q_j):
   //   ∂f/∂x = Σ_i h_i A_i + Σ_j g_j coeffs_jᵀ,  g_j = Σ_i (A_i x + B_i u) ∂h_i/∂Q_j,
@@ -180,7 +191,11 @@ Vec TSModel::premise_values(const Vec& x) const {
     if (premises[j].coeffs.size() != n())
       throw std::logic_error("premises[" + std::to_string(j) + "] ('" + premises[j].name +
                              "'): not linear in the state and the model has no plant to compute it");
-    q(j) = premises[j].coeffs.dot(x);
+    // Summed left to right (not Eigen's dot, whose order depends on the vector width): the C
+    // code of a generated observer (export-c) repeats these operations bit for bit.
+    double s = 0.0;
+    for (Eigen::Index a = 0; a < n(); ++a) s += premises[j].coeffs(a) * x(a);
+    q(j) = s;
   }
   return q;
 }
@@ -218,8 +233,16 @@ Vec TSModel::ts_rhs(const Vec& x, const Vec& u) const {
     throw std::invalid_argument("u: has " + std::to_string(u.size()) + " entries, the model has " + std::to_string(m()) + " inputs");
   const Vec h = memberships(premise_values(x));
   Vec dx = Vec::Zero(n());
-  for (int i = 0; i < rules(); ++i)
-    if (h(i) != 0.0) dx += h(i) * (A[i] * x + B[i] * u);
+  // Explicit sums in a fixed order, as the generated C code of a dmvt observer repeats them.
+  for (int i = 0; i < rules(); ++i) {
+    if (h(i) == 0.0) continue;
+    for (Eigen::Index a = 0; a < n(); ++a) {
+      double v = 0.0;
+      for (Eigen::Index l = 0; l < n(); ++l) v += A[i](a, l) * x(l);
+      for (Eigen::Index l = 0; l < m(); ++l) v += B[i](a, l) * u(l);
+      dx(a) += h(i) * v;
+    }
+  }
   return dx;
 }
 

@@ -13,6 +13,10 @@ std::optional<LmiCertificate> dual_certificate(const TSModel& model, const Desig
   const Formulation& f = run.formulation;
   const std::vector<Mat>& dual = run.result.dual;
   if (run.reduced || dual.empty() || dual.size() != f.problem.blocks.size() || f.alpha_var >= 0) return std::nullopt;
+  // verify rebuilds the condition's own blocks; the discrete observer's blocks
+  // (DesignSettings::sample_time) have no adjoint there, so this dual point certifies nothing it
+  // can check.
+  if (!f.discrete_blocks.empty()) return std::nullopt;
   LmiCertificate c;
 #ifdef TSOBS_VERSION
   c.tool_version = TSOBS_VERSION;

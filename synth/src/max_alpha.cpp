@@ -15,7 +15,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 /// v'(α) = 2 Σ_i tr(Z11_i P) over the rule blocks (the dual point normalised by t's coefficient,
-/// Σ_i tr Z_i = 1); NaN without a dual point.
+/// Σ_i tr Z_i = 1), and 2T tr(Z11 P) over the discrete observer's blocks, where α enters as
+/// 2αT·P; NaN without a dual point.
 double slope_of(const DesignRun& run) {
   const Formulation& f = run.formulation;
   const std::vector<Mat>& dual = run.result.dual;
@@ -23,7 +24,8 @@ double slope_of(const DesignRun& run) {
   double s = 0.0;
   for (int k = 0; k < static_cast<int>(dual.size()); ++k) {
     if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) != f.bound_blocks.end()) continue;
-    s += 2.0 * (dual[k].topLeftCorner(f.n, f.n).cwiseProduct(run.design.P)).sum();
+    const bool discrete = std::find(f.discrete_blocks.begin(), f.discrete_blocks.end(), k) != f.discrete_blocks.end();
+    s += (discrete ? 2.0 * f.sample_time : 2.0) * (dual[k].topLeftCorner(f.n, f.n).cwiseProduct(run.design.P)).sum();
   }
   return s;
 }

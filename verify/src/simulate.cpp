@@ -3,6 +3,9 @@
 // Monte Carlo over initial errors. Depends on model/ only (never synth/).
 
 #include "tsobs/verify/simulate.hpp"
+#include "tsobs/verify/observer.hpp"
+#include "sampled.hpp"
+#include "tsobs/verify/log_csv.hpp"
 #include "tsobs/model/format.hpp"
 
 #include "tsobs/model/gains_file.hpp"
@@ -214,6 +217,11 @@ void SimulationSettings::validate(int n) const {
     throw std::invalid_argument("error0 has " + std::to_string(error0.size()) + " entries, the model has " +
                                 std::to_string(n) + " states");
   if (!error0.allFinite()) throw std::invalid_argument("error0 has non-finite entries");
+  if (sample_time != 0.0) {
+    validate_sample_time(sample_time);
+    if (sample_time > t_end || t_end / sample_time > 1e8)
+      throw std::invalid_argument("sample_time: must be <= t_end with at most 1e8 periods, got " + fmt(sample_time, 4));
+  }
 }
 
 Vec relative_error_eq37(const std::vector<Vec>& x, const std::vector<Vec>& xhat) {
@@ -234,36 +242,8 @@ Vec relative_error_eq37(const std::vector<Vec>& x, const std::vector<Vec>& xhat)
 
 namespace {
 
-enum class ObserverForm { Fuzzy, CommonGainNonlinear };
-
 struct Dynamics {
-  const TSModel& model;
-  const GainsFile& gains;
-  ObserverForm form;
   std::function<Vec(const Vec&, const Vec&)> plant;  // x' = f(x, u)
-
-  Vec memberships_at(const Vec& x) const {
-    if (model.rules() == 1) return Vec::Ones(1);
-    return model.memberships(model.premise_values(x));  // clipped to the premise bounds
-  }
-  const Mat& gain(int i) const { return gains.common_gain ? gains.G[0] : gains.G[static_cast<std::size_t>(i)]; }
-
-  /// C⁺ when the premises are measured (then they are evaluated on x̂ + C⁺(y − Cx̂), whose
-  /// output is y exactly, so ẑ = z); empty otherwise (premises on the estimate, Eq 30).
-  Mat C_pinv;
-
-  Vec observer(const Vec& xhat, const Vec& u, const Vec& y) const {
-    const Vec innovation = y - model.C * xhat;
-    if (form == ObserverForm::CommonGainNonlinear) return plant(xhat, u) + gains.G[0] * innovation;
-    const Vec h = C_pinv.size() ? memberships_at(xhat + C_pinv * innovation) : memberships_at(xhat);
-    Vec d = Vec::Zero(xhat.size());
-    for (int i = 0; i < model.rules(); ++i) {
-      if (h(i) == 0.0) continue;
-      d += h(i) * (model.A[static_cast<std::size_t>(i)] * xhat + model.B[static_cast<std::size_t>(i)] * u +
-                   gain(i) * innovation);
-    }
-    return d;
-  }
 };
 
 bool linear_premises(const TSModel& m) {
@@ -287,9 +267,7 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
   s.validate(n);
   gains.validate(n, model.p(), model.rules());
 
-  Dynamics dyn{model, gains, ObserverForm::Fuzzy, {}, {}};
-  if (model.rules() > 1 && model.premises_measured())
-    dyn.C_pinv = Eigen::CompleteOrthogonalDecomposition<Mat>(model.C).pseudoInverse();
+  Dynamics dyn;
   if (model.plant) {
     auto pl = model.plant;
     if (pl->states() != n || pl->inputs() != m)
@@ -307,20 +285,7 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
     throw std::invalid_argument("model: '" + model.name +
                                 "' has no plant and premises that are not linear in the state; nothing to simulate");
   }
-  // The DMVT observer copies the nonlinear plant: x̂' = f(x̂, u) + G(y − ŷ).
-  if (gains.condition == "dmvt") {
-    if (!gains.common_gain || gains.G.size() != 1)
-      throw std::invalid_argument("gains: dmvt needs one common gain, got " + std::to_string(gains.G.size()));
-    dyn.form = ObserverForm::CommonGainNonlinear;
-  }
-  for (std::size_t i = 0; i < gains.G.size(); ++i)
-    if (gains.G[i].rows() != n || gains.G[i].cols() != model.p())
-      throw std::invalid_argument("gains.G[" + std::to_string(i) + "]: is " + std::to_string(gains.G[i].rows()) + "x" +
-                                  std::to_string(gains.G[i].cols()) + ", expected " + std::to_string(n) + "x" +
-                                  std::to_string(model.p()));
-  if (!gains.common_gain && static_cast<int>(gains.G.size()) != model.rules())
-    throw std::invalid_argument("gains.G: " + std::to_string(gains.G.size()) + " gains for " +
-                                std::to_string(model.rules()) + " rules");
+  const Observer observer(model, gains);  // observer.hpp: Eq 30, measured premises, dmvt
 
   std::function<Vec(double)> input = s.input;
   if (!input) input = [m](double t) { return Vec::Constant(m, std::sin(std::numbers::pi * t)); };  // paper: u = sin(πt)
@@ -337,7 +302,7 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
     const Vec x = z.head(n), xh = z.tail(n);
     const Vec u = input(t);
     Vec d(2 * n);
-    d << dyn.plant(x, u), dyn.observer(xh, u, model.C * x);
+    d << dyn.plant(x, u), observer.rhs(xh, u, model.C * x);
     return d;
   };
   auto stop = [n](double, const Vec& z) {
@@ -345,24 +310,31 @@ SimulationResult simulate(const TSModel& model, const GainsFile& gains, const Si
   };
 
   std::vector<double> samples;
-  const long K = static_cast<long>(std::floor(s.t_end / s.output_dt * (1.0 + 1e-12)));
-  for (long k = 0; k <= K; ++k) samples.push_back(std::min(static_cast<double>(k) * s.output_dt, s.t_end));
+  const double dt = s.sample_time > 0.0 ? s.sample_time : s.output_dt;
+  const long K = static_cast<long>(std::floor(s.t_end / dt * (1.0 + 1e-12)));
+  for (long k = 0; k <= K; ++k) samples.push_back(std::min(static_cast<double>(k) * dt, s.t_end));
   if (samples.back() < s.t_end * (1.0 - 1e-12)) samples.push_back(s.t_end);
 
   OdeSettings os;
   os.rel_tol = s.rel_tol;
   os.abs_tol = s.abs_tol;
   os.max_step = s.max_step;
-  const OdeResult ode = integrate_dopri45(rhs, 0.0, y0, samples, os, stop);
+  const OdeResult ode =
+      s.sample_time > 0.0
+          ? detail::integrate_sampled(dyn.plant, DiscreteObserver(model, gains, s.sample_time, s.method), input, y0,
+                                      samples, os, stop)
+          : integrate_dopri45(rhs, 0.0, y0, samples, os, stop);
 
   SimulationResult r;
   r.steps = ode.steps;
   r.rejected_steps = ode.rejected_steps;
   r.finite = ode.finite && ode.completed;
   r.t = ode.t;
-  for (const Vec& z : ode.y) {
-    r.x.push_back(z.head(n));
-    r.xhat.push_back(z.tail(n));
+  for (std::size_t k = 0; k < ode.y.size(); ++k) {
+    r.x.push_back(ode.y[k].head(n));
+    r.xhat.push_back(ode.y[k].tail(n));
+    r.u.push_back(input(r.t[k]));
+    r.y.push_back(model.C * r.x.back());
   }
   r.certified_alpha = gains.alpha;
   r.cond_P = cond_of(gains.P);
@@ -452,6 +424,10 @@ void write_csv(const std::string& path, const TSModel& model, const SimulationRe
   for (const auto& s : model.states) text += "," + s;
   for (const auto& s : model.states) text += "," + s + "_hat";
   for (const auto& s : model.states) text += ",e_" + s;
+  // The log columns of `tsobs estimate` (log_csv.hpp), at round-trip precision so that a replay
+  // sees the doubles the simulated observer saw.
+  const bool log_columns = r.u.size() == r.t.size() && r.y.size() == r.t.size();
+  if (log_columns) text += log_csv_header_suffix(model);
   text += "\n";
   char buf[64];
   for (std::size_t k = 0; k < r.t.size(); ++k) {
@@ -472,6 +448,7 @@ void write_csv(const std::string& path, const TSModel& model, const SimulationRe
       std::snprintf(buf, sizeof buf, ",%.10g", r.x[k](i) - r.xhat[k](i));
       text += buf;
     }
+    if (log_columns) text += log_csv_row_suffix(r.u[k], r.y[k]);
     text += "\n";
   }
   write_text_file_atomic(path, text);

@@ -1,12 +1,16 @@
 #pragma once
 // Private to tsobs_verify: floating-point matrix arithmetic that carries an a-priori entrywise
 // bound of its distance to the exact result (standard model of floating-point arithmetic, Higham
-// 2002 §2.2 and §3.5), for the proofs of certify.cpp and the dual certificates of
-// lmi_certificate.cpp (docs/design.md §6.1).
+// 2002 §2.2 and §3.5), for the proofs of certify.cpp, the dual certificates of
+// lmi_certificate.cpp and the sample-period certificate of sample_period.cpp (docs/design.md
+// §6.1, §12.3); and the proof that such a matrix is negative definite (Rump's test, rump.cpp).
+
+#include "tsobs/verify/certify.hpp"  // BlockCheck, prove_positive_definite
 
 #include <Eigen/Dense>
 
 #include <limits>
+#include <string>
 
 namespace tsobs::verify::detail {
 
@@ -85,5 +89,18 @@ inline Tracked block2x2(const Tracked& a, const Tracked& b, const Tracked& c, co
   m.r << a.r, b.r, c.r, d.r;
   return m;
 }
+
+/// fl((X + Xᵀ)/2): exactly symmetric (fl(a + b) is commutative), and equal to the exact X when
+/// the exact X is symmetric (as AᵀPA is, though its computed value need not be).
+inline Tracked symmetric_part(const Tracked& x) { return scale({0.5, 0.0}, add(x, transpose(x))); }
+
+/// Rump's shift for S (the c of prove_positive_definite), without running the Cholesky test.
+double rump_shift(const Mat& S, double extra);
+
+/// Proves the exact matrix behind `m` negative definite: λ_max of the computed block, and
+/// prove_positive_definite(−m.v, ‖m.r‖_F) (‖exact − computed‖₂ <= ‖R‖_F). The proof bound is the
+/// shift used (or that would have been used, when the test fails); a non-finite block has
+/// λ_max = NaN and an infinite bound.
+BlockCheck check_negative_definite(const std::string& name, const Tracked& m);
 
 }  // namespace tsobs::verify::detail

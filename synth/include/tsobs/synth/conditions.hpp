@@ -58,6 +58,11 @@ struct DesignSettings {
   Normalisation normalisation = Normalisation::PGreaterEqualI;
   /// Use the reduced (W eliminated) formulation where it applies (docs/design.md §4).
   bool reduced = false;
+  /// Sample period T [s] of an Euler discrete observer to design for (docs/design.md §12); 0:
+  /// none. > 0 adds per rule (vertex) −[[(1 − 2αT)P, (P + T(PA_i − W_iC))ᵀ], [P + T(PA_i − W_iC), P]]
+  /// ⪯ −εI, the Schur form of M_iᵀPM_i ⪯ (1 − 2αT)P with M_i = I + T(A_i − G_iC): affine in P, W_i
+  /// (bilinear α·P for max-alpha, like the continuous blocks). nominal and dmvt only; not reduced.
+  double sample_time = 0.0;
   /// Throws std::invalid_argument naming the option (negative α/β, NaN, β missing, ...).
   void validate() const;
 };
@@ -77,6 +82,10 @@ struct Formulation {
   int alpha_var = -1;  ///< α (MaxAlpha)
   /// Names of the blocks that are bounds (to report which are active).
   std::vector<int> bound_blocks;
+  /// The Euler discrete observer's blocks (DesignSettings::sample_time; empty without): α enters
+  /// them as 2αT·P in the (1,1) block, where the rule blocks have 2αP.
+  std::vector<int> discrete_blocks;
+  double sample_time = 0.0;
   /// Fixed values used when not variables.
   double alpha_fixed = 0.0;
   double gamma_fixed = 0.0;

@@ -9,6 +9,7 @@
 #include "tsobs/model/ts_model.hpp"
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -56,6 +57,10 @@ struct Certificate {
   /// `nominal` with unmeasured premises, or β* < β_req; `guarantee` says why.
   bool covers_observer = false;
   std::string guarantee;
+  /// The required β the guarantee compared β* with (lipschitz, structured): tsobs's certified
+  /// bound, or the model file's given one when only that one is covered (then listed in
+  /// `assumptions`); NaN when none is known or the condition has no β.
+  double beta_required = std::numeric_limits<double>::quiet_NaN();
   /// Numbers of the model the proof of the observer rests on that tsobs could neither prove nor
   /// contradict (Provenance::Given in ts_model.hpp: a beta_required, mismatch.beta or
   /// jacobian_vertices typed into the model file). With covers_observer and a non-empty list the
