@@ -335,6 +335,18 @@ int run_design(const DesignCommand& o) {
     j["solve_time_s"] = r.run.solve_time_s;
     j["beta_required"] = json_number(r.beta_required);
     j["beta_required_lower"] = json_number(r.beta_required_lower);
+    if (r.run.reduced) {
+      // The reduced optimum, the back-off at which the gains were recovered and their sizes
+      // (synth/design.hpp, reduced.hpp); the text report has them in the solver's message.
+      const synth::GainRecovery& rec = r.run.recovery;
+      j["reduced"] = {{"objective", json_number(r.run.reduced_objective)},
+                      {"recovered", r.run.has_design},
+                      {"backoff", r.run.has_design ? json_number(r.run.backoff) : nlohmann::json(nullptr)},
+                      {"max_norm_W", json_number(rec.max_norm_W)},
+                      {"max_norm_G", json_number(rec.max_norm_G)},
+                      {"min_margin_over_proof_bound", json_number(rec.min_margin_ratio)},
+                      {"why_not", rec.ok ? nlohmann::json(nullptr) : nlohmann::json(rec.why)}};
+    }
     if (r.outcome == pipeline::Outcome::NoDesign && r.verdict == verify::Verdict::Infeasible) {
       report_infeasibility(rep, *r.infeasibility);
       for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;

@@ -22,11 +22,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-// Relative back-offs of γ (×(1 + δ)) or β² (×(1 − δ)) from the reduced optimum, tried in order
-// (design.hpp): the first keeps β* within 5e-5 of the optimum; larger ones are the fallback
-// when rounding at a nearly singular reduced block defeats the recovery.
-constexpr double kBackoffs[] = {1e-4, 1e-3, 1e-2, 1e-1};
-
 /// The full formulation's point for P, the recovered W_i and the scalar (γ / β²); the margin
 /// variable t (objective feasible) is set to the smallest value the rule blocks allow.
 Vec full_point(const Formulation& full, const Mat& P, const std::vector<Mat>& W, double scalar) {
@@ -85,36 +80,32 @@ DesignRun solve_reduced(const TSModel& model, const DesignSettings& settings, Ba
     else if (red.beta2_var >= 0) scalar = xr(red.beta2_var);
     else if (settings.condition == Condition::Lipschitz) scalar = red.gamma_fixed;
     else if (settings.condition == Condition::Structured) scalar = red.beta2_fixed;
-    std::vector<double> deltas(std::begin(kBackoffs), std::end(kBackoffs));
-    if (!max_beta) deltas = {0.0};  // feasible: the scalar is fixed, the slack is the margin t*
+    // Feasible: the scalar is fixed and the objective is the margin t*: the reduced blocks are
+    // ⪯ (t* − ε)I, so the full ones can be given margin (1 − δ)(ε − t*) (the construction reaches
+    // any margin below the reduced one), backed off as max-beta's scalar is (from 1e-6: the
+    // solver's point has no slack beyond t* itself).
+    std::vector<double> deltas(std::begin(kReducedBackoffs) + (max_beta ? 0 : 1), std::end(kReducedBackoffs));
+    const double reduced_margin = max_beta ? 0.0 : settings.epsilon - run.reduced_objective;
     for (double delta : deltas) {
-      const double backed = settings.condition == Condition::Lipschitz ? scalar * (1.0 + delta)
-                                                                       : scalar * (1.0 - delta);
-      std::vector<Mat> W;
-      try {
-        W = recover_reduced_gains(model, settings, P, backed, red.alpha_fixed);
-      } catch (const std::exception& e) {  // no gain at this back-off (rounding at the margin)
-        why += (why.empty() ? "" : "; ") + ("recovery at back-off " + fmt(delta, 8) + ": " + e.what());
+      const double backed = !max_beta ? scalar
+                            : settings.condition == Condition::Lipschitz ? scalar * (1.0 + delta)
+                                                                         : scalar * (1.0 - delta);
+      run.recovery = recover_reduced_gains(model, settings, P, backed, red.alpha_fixed, (1.0 - delta) * reduced_margin);
+      const std::string at = "at back-off " + fmt(delta, 3) + ": ";
+      if (!run.recovery.ok) {
+        why += (why.empty() ? "" : "; ") + at + run.recovery.why;
         continue;
       }
-      const Vec xf = full_point(full, P, W, backed);
+      const Vec xf = full_point(full, P, run.recovery.gains(), backed);
       RecoveredDesign d = recover_design(full, xf);
       bool finite = true;
       for (const Mat& G : d.G) finite = finite && G.allFinite();
-      // Keep half the margin (the recovery aims at ε exactly, a smaller margin is rounding), and
-      // a margin 100 (size + 2)·eps·‖M_k‖_F above rounding: near the optimum the gains grow like
-      // 1/δ, and the verifier (Rump's Cholesky shift ~ (size + 2)·eps·‖M‖, times its margin
-      // factor 10) calls a margin of ε at ‖M‖ ~ 1e8 inconclusive.
-      double rounding = 0.0;
-      for (int k = 0; k < static_cast<int>(full.problem.blocks.size()); ++k) {
-        const Block& blk = full.problem.blocks[k];
-        rounding = std::max(rounding, 100.0 * (blk.size + 2) * std::numeric_limits<double>::epsilon() *
-                                          blk.evaluate(xf).norm());
-      }
-      if (!finite || !(d.margin >= 0.5 * full.problem.epsilon) || !(d.margin >= rounding)) {
-        why += (why.empty() ? "" : "; ") +
-               ("recovery at back-off " + fmt(delta, 8) + ": rule-block margin " + fmt(d.margin, 8) +
-                " below epsilon/2 or the rounding bound " + fmt(rounding, 8));
+      // Every block was built ⪯ −μ_i I with μ_i >= ε and checked at margin >= ε; the dense
+      // re-evaluation through the full formulation must agree up to its rounding (far below ε/2:
+      // the recovery's margin is 20 times the predicted proof bound), else the construction is wrong.
+      if (!finite || !(d.margin >= 0.5 * settings.epsilon)) {
+        why += (why.empty() ? "" : "; ") + at + "the full formulation's rule-block margin " + fmt(d.margin, 3) +
+               " is below epsilon at the recovered gains";
         continue;
       }
       run.design = std::move(d);
@@ -124,9 +115,12 @@ DesignRun solve_reduced(const TSModel& model, const DesignSettings& settings, Ba
       run.objective = full.problem.c.dot(xf);
       run.result.objective = run.objective;
       run.result.worst_lambda_max = full.problem.worst_violation(xf) - full.problem.epsilon;
-      run.result.message += "; reduced formulation: optimum " + fmt(run.reduced_objective, 8) +
-                            (max_beta ? ", gains recovered at the back-off delta = " + fmt(delta, 8) : std::string()) +
-                            ", achieved objective " + fmt(run.objective, 8) + (why.empty() ? "" : " (before: " + why + ")");
+      run.result.message += "; reduced formulation: optimum " + fmt(run.reduced_objective, 10) +
+                            ", gains recovered at the back-off delta = " + fmt(delta, 3) +
+                            ", achieved objective " + fmt(run.objective, 10) + ", max ||W_i|| = " +
+                            fmt(run.recovery.max_norm_W, 3) + ", max ||G_i|| = " + fmt(run.recovery.max_norm_G, 3) +
+                            ", margin >= " + fmt(run.recovery.min_margin_ratio, 3) + " x its predicted proof bound" +
+                            (why.empty() ? "" : " (before: " + why + ")");
       break;
     }
   } else {

@@ -41,4 +41,19 @@ inline TSModel random_ts_model(int rules, unsigned seed, double c25 = 0.5) {
   return m;
 }
 
+/// random_ts_model plus a fixed structured mismatch channel H = −e4 + 0.5e5, E = e1ᵀ − e2ᵀ.
+inline TSModel random_ts_model_with_mismatch(int rules, unsigned seed) {
+  const int n = 6;
+  TSModel m = random_ts_model(rules, seed);
+  Mismatch mm;
+  mm.H = Mat::Zero(n, 1);
+  mm.H(3, 0) = -1.0;
+  mm.H(4, 0) = 0.5;
+  mm.E = Mat::Zero(1, n);
+  mm.E(0, 0) = 1.0;
+  mm.E(0, 1) = -1.0;
+  m.mismatch = mm;
+  return m;
+}
+
 }  // namespace tsobs::test

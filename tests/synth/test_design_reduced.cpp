@@ -55,7 +55,7 @@ TEST_CASE("design reduced: lipschitz max-beta brackets the full optimum and is v
   const double gamma_red = run.reduced_objective;  // γ* of the reduced problem
   REQUIRE(std::isfinite(gamma_red));
   // The achieved objective is the backed-off γ = γ*(1 + δ), δ one of the documented back-offs.
-  CHECK(run.backoff > 0.0);
+  CHECK(run.backoff >= 0.0);  // 0: the solver's point already holds the margin the proof needs
   CHECK(run.backoff <= 1e-1);
   CHECK(run.objective == Approx(gamma_red * (1.0 + run.backoff)).epsilon(1e-12));
   CHECK(run.design.gamma == Approx(run.objective).epsilon(1e-12));
@@ -68,8 +68,8 @@ TEST_CASE("design reduced: lipschitz max-beta brackets the full optimum and is v
   // verifier certifies below. So the achieved objective is within δ relative of the full
   // optimum. Checked here: the point of a full solve at κ_W = 1e3 is >= γ* (any feasible point
   // of a full problem is >= its optimum >= γ*, so Feasible counts as well as Optimal).
-  // (The recovered gains are far larger — the full optimum is approached only as W → ∞ — and
-  // the full problem at their norm is too ill-conditioned to solve to tolerance.)
+  // (test_gain_recovery.cpp compares with a full solve whose gain bound the recovered gains do
+  // not reach: there the two agree within the barrier's tolerance.)
   DesignSettings fs = ds;
   fs.reduced = false;
   fs.bound_w = 1e3;
@@ -91,15 +91,18 @@ TEST_CASE("design reduced: lipschitz max-beta brackets the full optimum and is v
   CHECK(cert.verdict == tsobs::verify::Verdict::Verified);
 }
 
-TEST_CASE("design reduced: feasible objective needs no back-off", "[unit][reduced][design]") {
+TEST_CASE("design reduced: feasible objective reaches the reduced margin", "[unit][reduced][design]") {
   const tsobs::TSModel m = random_model(3, 5);
   const DesignSettings ds = reduced_settings(Objective::Feasible);
   const DesignRun run = solve_design(m, ds, "barrier");
   REQUIRE(run.has_design);
-  CHECK(run.backoff == 0.0);
-  // The reduced margin t* < 0 leaves slack; the recovered gains target the margin ε.
+  // The reduced optimum t* < 0: the reduced blocks are ⪯ (t* − ε)I, and the recovered full blocks
+  // get margin (1 − δ)(ε − t*) at the first back-off δ = 1e-6 (the construction reaches any margin
+  // below the reduced one with a finite gain).
   CHECK(run.reduced_objective < 0.0);
-  CHECK(run.design.margin >= 0.5 * ds.epsilon);
+  CHECK(run.backoff == 1e-6);
+  CHECK(run.design.margin >= (1.0 - 1e-6) * (ds.epsilon - run.reduced_objective) * (1.0 - 1e-9));
+  CHECK(run.objective == Approx(run.reduced_objective).epsilon(2e-6));
   CHECK(run.design.beta == Approx(0.5).epsilon(1e-12));
   const tsobs::verify::Certificate cert = tsobs::verify::certify(m, to_gains_file(m, ds, run));
   CHECK(cert.verdict == tsobs::verify::Verdict::Verified);
@@ -151,7 +154,9 @@ TEST_CASE("design reduced: FJRM paper16 with the encoder is verified", "[unit][r
   INFO(run.result.message);
   REQUIRE(run.result.status == SolveStatus::Optimal);
   REQUIRE(run.has_design);
-  CHECK(run.backoff <= 1e-1);
+  // The closed-form recovery proves the solver's own point (measured: back-off 0, margin 80 times
+  // the predicted proof bound); 1e-6 is the first fallback.
+  CHECK(run.backoff <= 1e-6);
   const tsobs::GainsFile g = to_gains_file(m, ds, run);
   const tsobs::verify::Certificate cert = tsobs::verify::certify(m, g);
   INFO(cert.message);

@@ -1,7 +1,8 @@
 // Unit tests of the reduced formulation (synth/src/reduced.cpp, docs/design.md §4): the projected
-// blocks are N_Vᵀ M_i N_V, the reduced optimum is the full optimum with unbounded gains (an
-// infimum: reduced <= full at every gain bound κ_W, and the recovered gains attain it), the
-// recovered gains make every full block negative definite, bad input, and solve times.
+// blocks are N_Vᵀ M_i N_V, the reduced optimum is the full optimum with unbounded gains
+// (reduced <= full at every gain bound κ_W, and the recovered gains attain it), the
+// recovered gains make every full block negative definite, bad input, and solve times. The
+// closed-form recovery itself is tested in test_gain_recovery.cpp.
 #include "random_models.hpp"
 #include "tsobs/synth/backend.hpp"
 #include "tsobs/synth/conditions.hpp"
@@ -29,20 +30,7 @@ constexpr double kTol = 1e-8;  // SolverSettings::tolerance default
 // inexact centring: 10·tol per solve.
 constexpr double kAgree = 20.0 * kTol;
 
-/// The random family of random_models.hpp plus a fixed structured mismatch channel.
-tsobs::TSModel random_model(int rules, unsigned seed) {
-  const int n = 6;
-  tsobs::TSModel m = tsobs::test::random_ts_model(rules, seed);
-  tsobs::Mismatch mm;
-  mm.H = Mat::Zero(n, 1);
-  mm.H(3, 0) = -1.0;
-  mm.H(4, 0) = 0.5;
-  mm.E = Mat::Zero(1, n);
-  mm.E(0, 0) = 1.0;
-  mm.E(0, 1) = -1.0;
-  m.mismatch = mm;
-  return m;
-}
+tsobs::TSModel random_model(int rules, unsigned seed) { return tsobs::test::random_ts_model_with_mismatch(rules, seed); }
 
 /// κ_P = 100 rather than the default 1e4: with the gains eliminated the optimum drives cond(P)
 /// up to the bound (8e3 at κ_P = 1e4 on the 4-rule problem), where SDPA, CSDP and the barrier
@@ -165,9 +153,9 @@ TEST_CASE("reduced: optimum = full optimum with unbounded gains, gains recovered
 
   // (2) The recovered gains put the reduced optimum's P, with the scalar backed off by a relative
   //     kBackOff, into the full problem with every rule block ⪯ −εI: the full problem with
-  //     unbounded gains comes within kBackOff of the reduced optimum, for any kBackOff > 0 (the
-  //     gains grow like 1/kBackOff: at the optimum itself a rule block sits on its margin and
-  //     Finsler's σ is infinite). So the two optima are equal.
+  //     unbounded gains comes within kBackOff of the reduced optimum, for any kBackOff > 0, with
+  //     gains that stay bounded as kBackOff → 0 (the construction of reduced.hpp). So the two
+  //     optima are equal.
   constexpr double kBackOff = 1e-4;
   const Mat P = red.P_value(rr.x);
   double scalar = objective_var(red, rr.x);
@@ -179,12 +167,15 @@ TEST_CASE("reduced: optimum = full optimum with unbounded gains, gains recovered
     // The gains target the margin ε itself; the reduced optimum t* < 0 leaves room.
     REQUIRE(scalar < 0.0);
   }
-  const std::vector<Mat> W = recover_reduced_gains(m, ds, P, gb2, ds.alpha);
+  const GainRecovery rec = recover_reduced_gains(m, ds, P, gb2, ds.alpha);
+  INFO(rec.why);
+  REQUIRE(rec.ok);
+  const std::vector<Mat> W = rec.gains();
   REQUIRE(W.size() == 4);
   const Formulation full = build_formulation(m, ds);
   const Vec xf = full_point(full, P, W, c.objective == Objective::Feasible ? 0.0 : scalar);
-  // The recovery puts each block at its margin (the least-norm gain makes the margin constraint
-  // active), so the check is λ_max < −ε up to the rounding of evaluating the block: an entry
+  // The recovery builds each block ⪯ −μ_i I with μ_i >= ε, so the check is λ_max < −ε up to the
+  // rounding of evaluating the block: an entry
   // sums at most K = #coefficients terms, so |fl(M) − M| <= γ_K·T entrywise with
   // T = Σ |coef·x|, and the eigensolver adds about size·u·‖M‖; in the 2-norm
   // rho = (K + size)·u·(‖T‖_F + ‖M‖_F) (u = eps/2, γ_K ≈ K·u), a bound, not a tolerance picked
@@ -208,10 +199,9 @@ TEST_CASE("reduced: optimum = full optimum with unbounded gains, gains recovered
               "(rounding bound %.2g)\n",
               to_string(c.condition), gain, worst, rho_max);
   CHECK(worst_excess < 0.0);  // λ_max < −ε + rho for every block
-  // And the margin is resolved: λ_max < −ε/2 is then proved. (Until 2026-12-13 the structured
-  // case failed this: min_norm_gain started from Finsler's gain of ~1e9 stalled on 3 of the 4
-  // rules and returned gains of 4e9, rho ~ 5e-4 >> ε; started from W = 0 the gains are ~600.)
-  CHECK(rho_max < 0.5 * ds.epsilon);
+  // And the margin is resolved against that rounding: the recovery aims every block at 20 times
+  // its predicted proof bound (reduced.hpp), which covers rho.
+  CHECK(-worst > 10.0 * rho_max);
   // And P's bound blocks (after the 4 rule blocks) hold with their margin: their entries are
   // P's, O(1e2) at most, so rounding is far below ε here.
   for (std::size_t k = 4; k < full.problem.blocks.size(); ++k) {
@@ -240,8 +230,10 @@ TEST_CASE("reduced: bad input", "[unit][reduced][badinput]") {
   SECTION("recovery: P of the wrong size, and a P for which no gain exists") {
     const DesignSettings ds = settings_for(Condition::Lipschitz, Objective::MaxBeta, std::nullopt);
     CHECK_THROWS_WITH(recover_reduced_gains(m, ds, Mat::Identity(5, 5), 1.0, 0.0), Contains("P is 5x5"));
-    // γ → 0 makes P²/γ dominate: the reduced block cannot hold.
-    CHECK_THROWS_WITH(recover_reduced_gains(m, ds, Mat::Identity(6, 6), 1e-6, 0.0), Contains("rule 1"));
+    // γ → 0 makes P²/γ dominate: the reduced block cannot hold, an outcome (not bad input).
+    const GainRecovery rec = recover_reduced_gains(m, ds, Mat::Identity(6, 6), 1e-6, 0.0);
+    CHECK_FALSE(rec.ok);
+    CHECK_THAT(rec.why, Contains("rule 1") && Contains("reduced block's margin"));
   }
 }
 

@@ -7,10 +7,18 @@
 #include "tsobs/model/ts_model.hpp"
 #include "tsobs/synth/backend.hpp"
 #include "tsobs/synth/conditions.hpp"
+#include "tsobs/synth/reduced.hpp"
 
 #include <string>
 
 namespace tsobs::synth {
+
+/// The relative back-offs δ of the scalar from the reduced max-beta optimum, tried in order
+/// (solve_design with DesignSettings::reduced). 0 first: the solver's point is strictly inside
+/// its margin ε, which is often all the proof needs. 1e-6 keeps β* within 5e-7 relative of the
+/// reduced optimum, inside the 1e-5 of a certified "optimal"; each next one raises the critical
+/// rules' reduced margins about tenfold.
+inline constexpr double kReducedBackoffs[] = {0.0, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1};
 
 struct DesignRun {
   /// The full formulation (for DesignSettings::reduced: the full one with unbounded gains, the
@@ -37,6 +45,10 @@ struct DesignRun {
   Formulation reduced_formulation;
   double reduced_objective = kInf;
   double backoff = 0.0;
+  /// The recovery of the gains at that back-off (per rule: reduced margin, target margin, margin,
+  /// predicted proof bound, ‖W_i‖, ‖G_i‖; reduced.hpp), or of the last back-off tried when none
+  /// gave a design.
+  GainRecovery recovery;
 };
 
 /// Builds the formulation (build_formulation), solves it with the named backend, recovers the
@@ -45,18 +57,17 @@ struct DesignRun {
 ///
 /// settings.reduced = true solves build_reduced_formulation instead (docs/design.md §4; valid only
 /// with per-rule unbounded gains: bound_w none, not dmvt, not max-alpha — otherwise
-/// std::invalid_argument naming "reduced"), then recovers the gains with recover_reduced_gains.
-/// At the reduced max-beta optimum a rule block sits on its margin and the gains are unbounded,
-/// so the scalar is backed off: γ = γ*(1 + δ) (lipschitz) or β² = β²*(1 − δ) (structured), with
-/// δ = 1e-4 first — β* then lies within 5e-5 relative of the reduced optimum (far above the
-/// solver tolerance 1e-8, so the backed-off reduced blocks hold strictly and the gains, growing
-/// like 1/δ, stay finite) — and 1e-3, 1e-2, 1e-1 if recovery fails or the recovered design's
-/// rule blocks keep less than half the margin ε or less than 100·(size + 2)·eps·‖M_k‖_F (a margin
-/// the verifier could not tell from rounding). The run reports the achieved (backed-off)
-/// objective and design, plus reduced_objective and backoff. Objective feasible needs no back-off (the margin
-/// t* < 0 leaves the slack); when t* >= 0 no gain gives margin ε and has_design is false.
-/// A recovery failure at every δ leaves has_design false, result.x empty and the reason in
-/// result.message.
+/// std::invalid_argument naming "reduced"), then recovers the gains in closed form with
+/// recover_reduced_gains. At the reduced max-beta optimum a rule block sits on its margin and the
+/// gains are unbounded, so the scalar is backed off: γ = γ*(1 + δ) (lipschitz) or β² = β²*(1 − δ)
+/// (structured), for δ in kReducedBackoffs in order, until every rule's recovered block keeps a
+/// margin of kRecoveryProofFactor times its predicted proof bound (reduced.hpp): the smallest
+/// back-off whose raise of the reduced margins carries the margin the gains need. The run reports
+/// the achieved (backed-off) objective and design, plus reduced_objective, backoff and the
+/// recovery (gain norms). Objective feasible needs no back-off (the margin t* < 0 leaves the
+/// slack); when the slack cannot carry the proof's margin has_design is false. A recovery failure
+/// at every δ leaves has_design false, result.x empty and the reasons in result.message ("no design
+/// recovered (...)": the rule and the margin rounding needs).
 /// When solver.x0 is given with reduced, it is a start for the reduced problem.
 DesignRun solve_design(const TSModel& model, const DesignSettings& settings, const std::string& backend,
                        const SolverSettings& solver = {});
