@@ -43,6 +43,12 @@ struct Options {
   double synthetic_bound_w = 10.0;
   bool fjrm = true;
   bool synthetic = true;
+  /// --free-gains: the synthetic rows as the family "synthetic-free", ‖W_i‖ unbounded (bound_w
+  /// none) and P ⪯ synthetic_bound_p I: the problem on which the full and the reduced formulation
+  /// are the same (docs/design.md §4), measured as barrier and barrier-reduced.
+  bool free_gains = false;
+  /// --rules: only these synthetic rule counts (empty: every power of two in [min, max]).
+  std::vector<int> rules_only;
   std::string command_line;
 };
 
@@ -66,7 +72,7 @@ struct SolverRecord {
 };
 
 struct Row {
-  std::string family;  ///< fjrm-z2 | fjrm-paper16 | synthetic
+  std::string family;  ///< fjrm-z2 | fjrm-paper16 | synthetic | synthetic-free (--free-gains)
   int rules = 0;
   int premises = 0;
   std::string model_path;
@@ -87,7 +93,9 @@ struct Row {
   bool refs_agree = true;
   bool has_reference_optimum = false;
   std::vector<std::string> notes;
-  std::string label() const;  ///< "synthetic r=64" / "fjrm-paper16"
+  std::string label() const;
+  /// The synthetic models (synthetic or synthetic-free: the same model files, other bounds).
+  bool synthetic() const { return family.rfind("synthetic", 0) == 0; }  ///< "synthetic r=64" / "fjrm-paper16"
 };
 
 struct Machine {

@@ -137,14 +137,15 @@ void finalize_row(Row& row, std::map<std::string, std::string>& dropped) {
   row.notes.clear();
   for (auto& rec : row.solvers) {
     summarise(rec);
-    if (!rec.skipped && rec.rep.contains("vars")) {
+    // The row's size is the full problem's (barrier-reduced reports the reduced one it solved).
+    if (!rec.skipped && rec.rep.contains("vars") && rec.solver != "barrier-reduced") {
       row.vars = rec.rep.value("vars", 0);
       row.blocks = rec.rep.value("blocks", 0);
     }
     if (rec.statuses_varied) row.notes.push_back(rec.solver + ": the status differed between repeats");
     if (!rec.skipped && (rec.status() == "error" || rec.status() == "crashed" || rec.status() == "killed"))
       row.notes.push_back(rec.solver + ": " + rec.rep.value("message", ""));
-    if (row.family == "synthetic" && !rec.skipped && is_time_limit(rec.status()) && !dropped.count(rec.solver))
+    if (row.synthetic() && !rec.skipped && is_time_limit(rec.status()) && !dropped.count(rec.solver))
       dropped[rec.solver] = "time limit reached at r = " + std::to_string(row.rules);
   }
   compare(row);
@@ -220,7 +221,9 @@ int bench_main(int argc, char** argv) {
   auto* mr = app.add_option("--max-rules", opt.max_rules, "Largest synthetic rule count (power of two, <= 4096)");
   app.add_option("--min-rules", opt.min_rules, "Smallest synthetic rule count (power of two; default 2)");
   auto* rp = app.add_option("--repeats", opt.repeats, "Repeats per measurement (median reported)")->check(CLI::PositiveNumber);
-  app.add_option("--backends", backends, "tsobs backends: ipopt,nlopt,barrier");
+  app.add_option("--backends", backends,
+                 "tsobs backends: ipopt,nlopt,barrier,barrier-reduced (the barrier on the W-eliminated problem; "
+                 "needs --free-gains)");
   app.add_option("--references", references, "Reference solvers: sdpa,dsdp,csdp (empty: none)");
   app.add_option("--out", opt.out_dir, "Output directory (default benchmarks/results, quick: benchmarks/results/quick)");
   auto* tl = app.add_option("--time-limit", opt.time_limit_s, "Per-solve wall-clock limit [s]")->check(CLI::PositiveNumber);
@@ -239,7 +242,13 @@ int bench_main(int argc, char** argv) {
   app.add_option("--csdp-max-rules", opt.csdp_max_rules, "Run CSDP only up to this r (dense Schur complement)");
   app.add_option("--seed", opt.seed, "Seed of the synthetic family");
   app.add_option("--synthetic-bound-w", opt.synthetic_bound_w, "Gain bound ||W_i|| <= K of the synthetic rows (<= 0: none)");
-  app.add_option("--synthetic-bound-p", opt.synthetic_bound_p, "P <= K I of the synthetic rows (<= 0: none)");
+  auto* bp = app.add_option("--synthetic-bound-p", opt.synthetic_bound_p,
+                            "P <= K I of the synthetic rows (<= 0: none; default 1e4, 100 with --free-gains)");
+  app.add_flag("--free-gains", opt.free_gains,
+               "Synthetic rows without the gain bound (family synthetic-free: bound_w none, P <= --synthetic-bound-p I), "
+               "where the full and the reduced formulation are the same problem");
+  std::string rules_list;
+  app.add_option("--rules", rules_list, "Only these synthetic rule counts, e.g. 16,64,256,1024");
   bool no_fjrm = false, no_synth = false;
   app.add_flag("--no-fjrm", no_fjrm, "Skip the FJRM rows");
   app.add_flag("--no-synthetic", no_synth, "Skip the synthetic rows");
@@ -249,15 +258,28 @@ int bench_main(int argc, char** argv) {
   std::string write_models;
   app.add_option("--write-models", write_models, "Only write the rows' model files into this directory and exit");
   CLI11_PARSE(app, argc, argv);
+  // Without the gain bound the optimum pushes cond(P) to the P bound: at 1e4 (and 1e3) every
+  // reference ends "not optimal" on the full problem and the barrier stalls on the reduced one
+  // (measured at r = 16); at 100 SDPA and barrier-reduced are optimal and agree to 6e-9.
+  if (opt.free_gains && bp->count() == 0) opt.synthetic_bound_p = 100.0;
   opt.fjrm = !no_fjrm;
   opt.synthetic = !no_synth;
   opt.backends = split_list(backends);
   opt.references = split_list(references);
   for (const auto& b : opt.backends)
-    if (b != "ipopt" && b != "nlopt" && b != "barrier") {
-      std::cerr << "--backends: unknown backend '" << b << "' (expected ipopt, nlopt, barrier)\n";
+    if (b != "ipopt" && b != "nlopt" && b != "barrier" && b != "barrier-reduced") {
+      std::cerr << "--backends: unknown backend '" << b << "' (expected ipopt, nlopt, barrier, barrier-reduced)\n";
       return 2;
     }
+  for (const auto& r : split_list(rules_list)) {
+    char* end = nullptr;
+    const long v = std::strtol(r.c_str(), &end, 10);
+    if (end == r.c_str() || *end != '\0' || v < 2 || v > 4096 || (v & (v - 1)) != 0) {
+      std::cerr << "--rules: expected powers of two in [2, 4096], got '" << r << "'\n";
+      return 2;
+    }
+    opt.rules_only.push_back(static_cast<int>(v));
+  }
   for (const auto& r : opt.references)
     if (!is_reference(r)) {
       std::cerr << "--references: unknown reference solver '" << r << "' (expected sdpa, dsdp, csdp)\n";
@@ -307,12 +329,15 @@ int bench_main(int argc, char** argv) {
   }
   if (opt.synthetic)
     for (int p = 1; (1 << p) <= opt.max_rules; ++p)
-      if ((1 << p) >= opt.min_rules) plan.push_back({"synthetic", p});
+      if ((1 << p) >= opt.min_rules &&
+          (opt.rules_only.empty() ||
+           std::find(opt.rules_only.begin(), opt.rules_only.end(), 1 << p) != opt.rules_only.end()))
+        plan.push_back({opt.free_gains ? "synthetic-free" : "synthetic", p});
 
   if (!write_models.empty()) {
     fs::create_directories(write_models);
     for (const RowPlan& pr : plan) {
-      const bool syn = pr.family == "synthetic";
+      const bool syn = pr.family.rfind("synthetic", 0) == 0;
       const nlohmann::json mj = syn ? synthetic_model_json(pr.premises, opt.seed)
                                     : fjrm_model_json(pr.family == "fjrm-z2" ? "z2" : "paper16");
       const fs::path path = fs::path(write_models) / (pr.family + "-r" + std::to_string(1 << pr.premises) + ".json");
@@ -350,9 +375,9 @@ int bench_main(int argc, char** argv) {
     row.family = pr.family;
     row.premises = pr.premises;
     row.rules = 1 << pr.premises;
-    const bool synthetic = pr.family == "synthetic";
+    const bool synthetic = row.synthetic();
     row.bound_p = synthetic ? opt.synthetic_bound_p : 1e4;
-    row.bound_w = synthetic ? opt.synthetic_bound_w : 1e4;
+    row.bound_w = pr.family == "synthetic-free" ? 0.0 : synthetic ? opt.synthetic_bound_w : 1e4;  // 0: none
     row.seed = synthetic ? opt.seed : 0;
     row.session = session;
     const Row* old_row = nullptr;

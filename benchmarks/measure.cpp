@@ -116,7 +116,10 @@ nlohmann::json run_task(const ChildTask& task) {
       // is optimised; the benchmark measures model in → verified gains out of the solve path).
       pipeline::Settings ps;
       ps.design = settings;
-      ps.backend = task.solver;
+      // barrier-reduced: the barrier on the W-eliminated problem, gains recovered in closed form
+      // (docs/design.md §4); refused by the pipeline unless bound_w is none.
+      ps.design.reduced = task.solver == "barrier-reduced";
+      ps.backend = ps.design.reduced ? "barrier" : task.solver;
       ps.solver.time_limit_s = task.time_limit_s;
       ps.compute_beta_required = false;
       const pipeline::Result r = pipeline::run_design(model, ps);
@@ -134,8 +137,15 @@ nlohmann::json run_task(const ChildTask& task) {
       out["t_factor"] = nullptr;  // not exposed by the backends
       out["objective"] = json_number(run.objective);
       out["worst_lambda_max"] = json_number(run.result.worst_lambda_max);
-      out["vars"] = run.formulation.problem.num_vars();
-      out["blocks"] = static_cast<int>(run.formulation.problem.blocks.size());
+      // The problem the backend solved (the reduced one for barrier-reduced).
+      const synth::Problem& solved = run.reduced ? run.reduced_formulation.problem : run.formulation.problem;
+      out["vars"] = solved.num_vars();
+      out["blocks"] = static_cast<int>(solved.blocks.size());
+      if (run.reduced) {
+        out["reduced_objective"] = json_number(run.reduced_objective);
+        out["backoff"] = run.has_design ? json_number(run.backoff) : nlohmann::json(nullptr);
+        out["max_norm_W"] = json_number(run.recovery.max_norm_W);
+      }
       record_verdict(r.gains ? &*r.gains : nullptr, r.certificate, r.timings.gains_s, r.timings.certify_s, task, out);
     } else {
       synth::DesignRun run;

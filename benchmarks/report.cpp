@@ -545,7 +545,7 @@ bool SolverRecord::optimal() const { return !skipped && status() == "optimal"; }
 double SolverRecord::objective() const { return jnum(rep, "objective"); }
 
 std::string Row::label() const {
-  return family == "synthetic" ? "synthetic r=" + std::to_string(rules) : family;
+  return synthetic() ? family + " r=" + std::to_string(rules) : family;
 }
 
 double machine_busy_s() {
