@@ -50,7 +50,7 @@ struct DesignCommand {
   std::string algorithm;
   int beta_evaluations = 20000;
   std::uint64_t seed = 1;
-  std::string formulation = "full";
+  std::string formulation = "auto";
   std::string scale_states = "none";
   bool robustness = true;
 };
@@ -115,9 +115,10 @@ std::string vertex_wording(std::string t) {
 pipeline::Settings to_pipeline_settings(const DesignCommand& o) {
   pipeline::Settings s;
   s.design = to_settings(o.d);
-  if (o.formulation != "full" && o.formulation != "reduced")
-    throw std::invalid_argument("--formulation: expected full or reduced, got '" + o.formulation + "'");
-  s.design.reduced = o.formulation == "reduced";
+  if (o.formulation != "full" && o.formulation != "reduced" && o.formulation != "auto")
+    throw std::invalid_argument("--formulation: expected full, reduced or auto, got '" + o.formulation + "'");
+  s.design.reduced = o.formulation == "reduced" ||
+                     (o.formulation == "auto" && pipeline::auto_reduced(s.design, o.backend));
   if (o.scale_states != "none" && o.scale_states != "auto")
     throw std::invalid_argument("--scale-states: expected auto or none, got '" + o.scale_states + "'");
   s.scale_states = o.scale_states == "auto";
@@ -282,8 +283,10 @@ int run_design(const DesignCommand& o) {
   j["objective_kind"] = synth::to_string(ds.objective);
   j["backend"] = r.backend;
   j["formulation"] = o.formulation;
+  j["formulation_used"] = ds.reduced ? "reduced" : "full";
   rep << "Design: " << model.name << ", condition " << info.name << " (" << info.inequality << "), objective "
-      << synth::to_string(ds.objective) << ", backend " << r.backend << (ds.reduced ? ", reduced formulation" : "")
+      << synth::to_string(ds.objective) << ", backend " << r.backend
+      << (ds.reduced ? (o.formulation == "auto" ? ", reduced formulation (auto)" : ", reduced formulation") : "")
       << "\n";
   rep << "  " << model.rules() << " rules, " << model.n() << " states, " << model.p() << " output(s); epsilon "
       << fmt(ds.epsilon, 3) << ", bounds P <= " << (ds.bound_p ? fmt(*ds.bound_p) : "none")
@@ -437,8 +440,10 @@ Runner add_design(CLI::App& app) {
   app.add_option("--tolerance", o->tolerance, "Backend convergence tolerance")
       ->check(finite_number("the backend tolerance", 0.0, true, 1.0));
   app.add_option("--formulation", o->formulation,
-                 "full | reduced (gains eliminated by the projection lemma where the condition allows it, "
-                 "docs/design.md §4)");
+                 "auto | full | reduced: reduced eliminates the gains by the projection lemma and recovers them "
+                 "in closed form (needs --bound-w none, per-rule gains: not dmvt, not max-alpha); auto (the "
+                 "default) is reduced where it applies and the backend is the barrier (measured faster there, "
+                 "docs/design.md §4), full otherwise");
   app.add_option("--scale-states", o->scale_states,
                  "none | auto: balance the states by a power-of-2 diagonal scaling x = D x~ before solving "
                  "(exact for nominal, dmvt, structured; refused for lipschitz); the gains file is in the original "

@@ -313,6 +313,11 @@ std::string resolve_backend(const std::string& backend, const synth::DesignSetti
   return "barrier";
 }
 
+bool auto_reduced(const synth::DesignSettings& design, const std::string& backend) {
+  return !design.bound_w && !condition_info(design.condition).common_gain &&
+         design.objective != synth::Objective::MaxAlpha && resolve_backend(backend, design) == "barrier";
+}
+
 Certified certify_run(const TSModel& model, const synth::DesignSettings& design, const synth::DesignRun& run,
                       const verify::CertifySettings& settings) {
   Certified c{synth::to_gains_file(model, design, run), {}};

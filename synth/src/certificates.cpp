@@ -3,6 +3,7 @@
 #include "tsobs/synth/certificates.hpp"
 
 #include "tsobs/model/model_file.hpp"  // model_fingerprint
+#include "reduced_basis.hpp"
 
 #include <algorithm>
 
@@ -10,9 +11,18 @@ namespace tsobs::synth {
 
 std::optional<LmiCertificate> dual_certificate(const TSModel& model, const DesignSettings& settings,
                                                const DesignRun& run, CertificatePurpose purpose) {
-  const Formulation& f = run.formulation;
+  // A reduced run's dual is of the reduced problem: the same bound blocks, and per rule a
+  // multiplier Z_r of N_Vᵀ M_i N_V, which is Z = N_V Z_r N_Vᵀ for the full block M_i: the
+  // Lagrangian terms agree (⟨N_V Z_r N_Vᵀ, F⟩ = ⟨Z_r, N_Vᵀ F N_V⟩) and the gain's vanish
+  // (V N_V = 0), so Z is a multiplier of the full problem with unbounded gains, which verify
+  // re-checks as any other.
+  const Formulation& f = run.reduced ? run.reduced_formulation : run.formulation;
   const std::vector<Mat>& dual = run.result.dual;
-  if (run.reduced || dual.empty() || dual.size() != f.problem.blocks.size() || f.alpha_var >= 0) return std::nullopt;
+  if (dual.empty() || dual.size() != f.problem.blocks.size() || f.alpha_var >= 0) return std::nullopt;
+  if (run.reduced && f.problem.blocks.size() - f.bound_blocks.size() != run.formulation.problem.blocks.size() -
+                                                                          run.formulation.bound_blocks.size())
+    return std::nullopt;  // a rule block that the elimination dropped (C of full rank): no map
+  const detail::CSplit cs = detail::split_c(model.C);
   LmiCertificate c;
 #ifdef TSOBS_VERSION
   c.tool_version = TSOBS_VERSION;
@@ -33,6 +43,12 @@ std::optional<LmiCertificate> dual_certificate(const TSModel& model, const Desig
     const Mat& X = dual[k];
     if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) == f.bound_blocks.end()) {
       Mat Z = 0.5 * (X + X.transpose());  // exactly symmetric
+      if (run.reduced) {
+        const int full_size = static_cast<int>(Z.rows()) + static_cast<int>(cs.sigma.size());
+        const Mat N = detail::blkdiag_identity(cs.kernel, full_size);
+        const Mat Zf = N * Z * N.transpose();
+        Z = 0.5 * (Zf + Zf.transpose());  // a new expression: Z is not read while written
+      }
       if (purpose == CertificatePurpose::Infeasibility && f.gamma_var >= 0 && Z.rows() > n) {
         Z.topRightCorner(n, Z.cols() - n).setZero();
         Z.bottomLeftCorner(Z.rows() - n, n).setZero();

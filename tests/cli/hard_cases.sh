@@ -42,7 +42,10 @@ check "edge max-alpha: verified below the supremum 0.7 ($(jqv .alpha "$TMP/e2.js
 U="$H/unbounded-beta.json"
 NOB=(--bound-p none --bound-w none)
 # The barrier's iterates diverge (iteration limit): not a design, whatever its last point is.
-expect_exit 1 "not a design" -- "$TSOBS" design "$U" -c lipschitz -o max-beta "${NOB[@]}" --backend barrier
+expect_exit 1 "not a design" -- "$TSOBS" design "$U" -c lipschitz -o max-beta "${NOB[@]}" --backend barrier --formulation full
+# The reduced formulation (auto's choice without the gain bound) reaches the cap gamma = epsilon,
+# where the rule blocks have no margin beyond epsilon for gains of 1e9: no design, and why.
+expect_exit 1 "no design recovered" -- "$TSOBS" design "$U" -c lipschitz -o max-beta "${NOB[@]}" --backend barrier
 # NLopt stops at the formulation's cap beta* <= 1/sqrt(epsilon): if it ever comes back verified,
 # the cap must be named, never passed off as the plant's optimum.
 run_json "$TMP/u1.json" -- design "$U" -c lipschitz -o max-beta "${NOB[@]}" --backend nlopt

@@ -93,3 +93,54 @@ TEST_CASE("reduced recovery: random lipschitz models with the bounds lifted are 
   CHECK(feasible >= 10);
   CHECK(verified == feasible);
 }
+
+TEST_CASE("reduced recovery: the formulation auto chooses", "[pipeline][reduced]") {
+  synth::DesignSettings d;
+  d.condition = Condition::Lipschitz;
+  d.objective = synth::Objective::MaxBeta;
+  // The default gain bound keeps W in the problem: full.
+  CHECK_FALSE(pipeline::auto_reduced(d, "auto"));
+  d.bound_w = std::nullopt;
+  CHECK(pipeline::auto_reduced(d, "auto"));
+  CHECK(pipeline::auto_reduced(d, "barrier"));
+  CHECK_FALSE(pipeline::auto_reduced(d, "ipopt"));  // measured on the barrier only
+  d.objective = synth::Objective::MaxAlpha;         // bilinear: not eliminated
+  CHECK_FALSE(pipeline::auto_reduced(d, "auto"));
+  d.objective = synth::Objective::Feasible;
+  d.beta = 0.1;
+  d.condition = Condition::Dmvt;  // one common gain
+  CHECK_FALSE(pipeline::auto_reduced(d, "auto"));
+  d.condition = Condition::Nominal;
+  CHECK(pipeline::auto_reduced(d, "auto"));
+}
+
+TEST_CASE("reduced recovery: a reduced run's dual gives the certified interval", "[pipeline][reduced]") {
+  // The reduced problem's multipliers mapped to the full blocks (Z = N_V Z_r N_Vᵀ, certificates.cpp)
+  // are re-checked by verify like any other: the design's β* and the dual bound bracket the optimum.
+  // With unbounded gains the mapped multiplier must annihilate the gain terms exactly (C Z = 0):
+  // so here C measures states (rows of I, an exact basis of ker C), as the FJRM's encoder and
+  // velocity do; for a general C the residual is at rounding level and no bound covers every W.
+  std::mt19937_64 rng(5);
+  for (int k = 0; k < 3; ++k) {
+    TSModel m = random_lipschitz_model(rng, 4, 2, 3, "lip-dual-" + std::to_string(k));
+    m.C.setZero();
+    m.C(0, k % 4) = 1.0;
+    m.C(1, (k + 2) % 4) = 1.0;
+    pipeline::Settings s;
+    s.design.condition = Condition::Lipschitz;
+    s.design.objective = synth::Objective::MaxBeta;
+    s.design.bound_p = 100.0;
+    s.design.bound_w = std::nullopt;
+    s.design.reduced = true;
+    s.compute_beta_required = false;
+    const pipeline::Result res = pipeline::run_design(m, s);
+    INFO("model " << k << ": " << res.run.result.message << " / " << res.message);
+    REQUIRE(res.verified());
+    REQUIRE(res.interval);
+    CHECK(res.interval->lower == res.gains->beta);
+    CHECK(res.interval->upper >= res.interval->lower);
+    // The barrier's gap 1e-8 relative on γ, plus the back-off: the interval is narrow.
+    CHECK(res.interval->relative_width <= 1e-5 + res.run.backoff);
+    CHECK(res.optimality != "contradicted");
+  }
+}

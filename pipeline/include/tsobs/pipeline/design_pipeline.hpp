@@ -165,6 +165,13 @@ Result run_design(const TSModel& model, const Settings& settings);
 /// The backend "auto" stands for under these design settings.
 std::string resolve_backend(const std::string& backend, const synth::DesignSettings& design);
 
+/// Whether the formulation "auto" is the reduced one (docs/design.md §4): where the gains can be
+/// eliminated — per-rule gains (not dmvt), bound_w none, objective not max-alpha — and the backend
+/// (resolved) is the barrier, on which it was measured faster (benchmarks/results/reduced-notes.md:
+/// its Newton system does not grow with r and the free W_i directions of the full problem are
+/// gone). Everywhere else "auto" is the full formulation.
+bool auto_reduced(const synth::DesignSettings& design, const std::string& backend);
+
 /// The gains file of a run and verify's certificate of it: the verdict step on its own, for a
 /// run made elsewhere (the benchmark's reference solvers). A point that is not a usable design
 /// (verify refuses it, e.g. β* = 0) is "inconclusive" with the reason in the message.

@@ -23,8 +23,10 @@ enum class CertificatePurpose {
   ObjectiveBound,
 };
 
-/// The candidate from run.result.dual, or nullopt when the run has none (no dual point, the
-/// reduced formulation, a bilinear max-alpha problem). For Infeasibility with a free γ
+/// The candidate from run.result.dual, or nullopt when the run has none (no dual point, a
+/// bilinear max-alpha problem, a reduced run whose elimination dropped a rule block). A reduced
+/// run's rule multipliers are mapped to the full blocks, Z = N_V Z_r N_Vᵀ (docs/design.md §4
+/// "The dual side"). For Infeasibility with a free γ
 /// (lipschitz max-beta) the multipliers of γ's block −γI are set to zero (exactly): the claim
 /// must hold for every γ >= 0, and phase 1's dual has them at rounding level anyway.
 std::optional<LmiCertificate> dual_certificate(const TSModel& model, const DesignSettings& settings,
