@@ -134,8 +134,8 @@ Mat projection_gain(const Mat& Q, const Mat& C, double mu) {
     S = Qbr.transpose() * LbQbr;
   }
   // Qrr − He(Y) = −S − 2μI: the second part is −μI ≺ 0, so the block is ⪯ −μI (strictly).
-  Mat Y = 0.5 * (Qrr + S) + mu * Mat::Identity(rank, rank);
-  Y = 0.5 * (Y + Y.transpose());
+  const Mat Yh = 0.5 * (Qrr + S) + mu * Mat::Identity(rank, rank);
+  const Mat Y = 0.5 * (Yh + Yh.transpose());  // exactly symmetric (a new matrix: no aliasing)
   const Mat K = cs.kernel * X + cs.range * Y;
   return K * cs.sigma.cwiseInverse().asDiagonal() * cs.left.transpose();
 }
