@@ -53,7 +53,7 @@ struct DesignCommand {
   std::string algorithm;
   int beta_evaluations = 20000;
   std::uint64_t seed = 1;
-  std::string formulation = "full";
+  std::string formulation = "auto";
   std::string scale_states = "none";
   bool robustness = true;
   int threads = 0;
@@ -138,9 +138,10 @@ std::string vertex_wording(std::string t) {
 pipeline::Settings to_pipeline_settings(const DesignCommand& o) {
   pipeline::Settings s;
   s.design = to_settings(o.d);
-  if (o.formulation != "full" && o.formulation != "reduced")
-    throw std::invalid_argument("--formulation: expected full or reduced, got '" + o.formulation + "'");
-  s.design.reduced = o.formulation == "reduced";
+  if (o.formulation != "full" && o.formulation != "reduced" && o.formulation != "auto")
+    throw std::invalid_argument("--formulation: expected full, reduced or auto, got '" + o.formulation + "'");
+  s.design.reduced = o.formulation == "reduced" ||
+                     (o.formulation == "auto" && pipeline::auto_reduced(s.design, o.backend));
   if (o.scale_states != "none" && o.scale_states != "auto")
     throw std::invalid_argument("--scale-states: expected auto or none, got '" + o.scale_states + "'");
   s.scale_states = o.scale_states == "auto";
@@ -333,8 +334,10 @@ int run_design(const DesignCommand& o) {
   j["objective_kind"] = synth::to_string(ds.objective);
   j["backend"] = r.backend;
   j["formulation"] = o.formulation;
+  j["formulation_used"] = ds.reduced ? "reduced" : "full";
   rep << "Design: " << model.name << ", condition " << info.name << " (" << info.inequality << "), objective "
-      << synth::to_string(ds.objective) << ", backend " << r.backend << (ds.reduced ? ", reduced formulation" : "")
+      << synth::to_string(ds.objective) << ", backend " << r.backend
+      << (ds.reduced ? (o.formulation == "auto" ? ", reduced formulation (auto)" : ", reduced formulation") : "")
       << "\n";
   rep << "  " << model.rules() << " rules, " << model.n() << " states, " << model.p() << " output(s); epsilon "
       << fmt(ds.epsilon, 3) << ", bounds P <= " << (ds.bound_p ? fmt(*ds.bound_p) : "none")
@@ -387,6 +390,18 @@ int run_design(const DesignCommand& o) {
     j["solve_time_s"] = r.run.solve_time_s;
     j["beta_required"] = json_number(r.beta_required);
     j["beta_required_lower"] = json_number(r.beta_required_lower);
+    if (r.run.reduced) {
+      // The reduced optimum, the back-off at which the gains were recovered and their sizes
+      // (synth/design.hpp, reduced.hpp); the text report has them in the solver's message.
+      const synth::GainRecovery& rec = r.run.recovery;
+      j["reduced"] = {{"objective", json_number(r.run.reduced_objective)},
+                      {"recovered", r.run.has_design},
+                      {"backoff", r.run.has_design ? json_number(r.run.backoff) : nlohmann::json(nullptr)},
+                      {"max_norm_W", json_number(rec.max_norm_W)},
+                      {"max_norm_G", json_number(rec.max_norm_G)},
+                      {"min_margin_over_proof_bound", json_number(rec.min_margin_ratio)},
+                      {"why_not", rec.ok ? nlohmann::json(nullptr) : nlohmann::json(rec.why)}};
+    }
     if (r.outcome == pipeline::Outcome::NoDesign && r.verdict == verify::Verdict::Infeasible) {
       report_infeasibility(rep, *r.infeasibility);
       for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;
@@ -486,8 +501,10 @@ Runner add_design(CLI::App& app) {
   app.add_option("--tolerance", o->tolerance, "Backend convergence tolerance")
       ->check(finite_number("the backend tolerance", 0.0, true, 1.0));
   app.add_option("--formulation", o->formulation,
-                 "full | reduced (gains eliminated by the projection lemma where the condition allows it, "
-                 "docs/design.md §4)");
+                 "auto | full | reduced: reduced eliminates the gains by the projection lemma and recovers them "
+                 "in closed form (needs --bound-w none, per-rule gains: not dmvt, not max-alpha); auto (the "
+                 "default) is reduced where it applies and the backend is the barrier (measured faster there, "
+                 "docs/design.md §4), full otherwise");
   app.add_option("--scale-states", o->scale_states,
                  "none | auto: balance the states by a power-of-2 diagonal scaling x = D x~ before solving "
                  "(exact for nominal, dmvt, structured; refused for lipschitz); the gains file is in the original "
