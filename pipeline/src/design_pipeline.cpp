@@ -7,8 +7,8 @@
 #include "tsobs/synth/certificates.hpp"
 
 #include <chrono>
-#include <future>
 #include <cmath>
+#include <future>
 #include <stdexcept>
 
 namespace tsobs::pipeline {
@@ -360,7 +360,10 @@ Result run_design(const TSModel& model, const Settings& settings) {
   // neither needs the other's result, so the search runs on a second thread while the solve runs
   // (the user's wall time is the longer of the two, not their sum). Not beside nlopt, whose
   // random-number state the search would share (nlopt::srand). The results do not depend on
-  // the thread: the search is seeded and its stopping rules count evaluations.
+  // the thread: the search is seeded and stops by evaluation counts (its wall-clock limit, the
+  // run's time left, is a safeguard far above them). A model number the search contradicts is
+  // now refused after the solve instead of before it: the same message and exit code, and still
+  // before anything is written.
   std::future<BetaPart> beta_job;
   auto take_beta = [&] {
     if (!beta_job.valid()) return;
