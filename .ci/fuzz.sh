@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Fuzzes the model-file and gains-file readers with libFuzzer (clang, ASan + UBSan, assertions
+# Fuzzes the model-file, gains-file and log readers with libFuzzer (clang, ASan + UBSan, assertions
 # on) for a bounded time each, and fails on any crash, leak, timeout, out-of-memory or sanitizer
-# report. Only the model library and the two fuzz targets are built (in ${TSOBS_FUZZ_BUILD_DIR:-build-fuzz}).
+# report. Only the model library and the three fuzz targets are built (in ${TSOBS_FUZZ_BUILD_DIR:-build-fuzz}).
 #   TSOBS_FUZZ_SECONDS   time per target (default 60)
 # Findings are kept in $BUILD_DIR/fuzz-artifacts/<target>/: each one becomes a regression case
 # (tests/badinput/ + cases.tsv, or tests/model/test_fuzz_regressions.cpp).
@@ -16,22 +16,26 @@ GEN=()
 if command -v ninja >/dev/null 2>&1; then GEN=(-G Ninja); fi
 cmake -S . -B "$BUILD_DIR" "${GEN[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
   -DTSOBS_BUILD_TESTS=ON -DTSOBS_BUILD_FUZZERS=ON -DTSOBS_BUILD_BENCHMARKS=OFF >/dev/null || exit 1
-cmake --build "$BUILD_DIR" --target fuzz_model_file fuzz_gains_file -j"${TSOBS_JOBS:-2}" || exit 1
+cmake --build "$BUILD_DIR" --target fuzz_model_file fuzz_gains_file fuzz_log_csv -j"${TSOBS_JOBS:-2}" || exit 1
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
 # CLN's one static allocation that is never freed (tests/lsan.supp).
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$SRC/tests/lsan.supp}
 status=0
-for t in model gains; do
-  exe=$BUILD_DIR/tests/fuzz/fuzz_${t}_file
+for t in model gains log; do
+  name=fuzz_${t}_file
+  [ "$t" = log ] && name=fuzz_log_csv
+  exe=$BUILD_DIR/tests/fuzz/$name
   work=$BUILD_DIR/fuzz-corpus/$t          # grows across runs (the first directory is written to)
   art=$BUILD_DIR/fuzz-artifacts/$t/
   log=$BUILD_DIR/fuzz-$t.log
   rm -rf "$art"; mkdir -p "$work" "$art"  # artifacts are this run's findings
   # Seeds (read only): the committed seeds, the examples and the bad-input corpus.
   bad=$SRC/tests/badinput/models; [ "$t" = gains ] && bad=$SRC/tests/badinput/gains
-  seeds=("$SRC/tests/fuzz/corpus/$t" "$bad" "$SRC/examples")
+  [ "$t" = log ] && bad=$SRC/tests/badinput/logs
+  seeds=("$SRC/tests/fuzz/corpus/$t" "$bad")
+  [ "$t" = log ] || seeds+=("$SRC/examples")
   # A 1 MB stack: recursion in proportion to the input (copying or printing nested JSON) then
   # overflows at the ~8000 levels that -max_len allows, as it would at 100000 levels with 8 MB.
   (ulimit -s 1024 && exec "$exe" -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb=2048 -timeout=10 -max_len=16384 \
@@ -40,11 +44,11 @@ for t in model gains; do
   rc=$?
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$')
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1)
-  echo "fuzz_${t}_file: exit $rc, ${execs:-?} executions in ${SECONDS_PER_TARGET} s, ${cov:-cov ?}"
+  echo "$name: exit $rc, ${execs:-?} executions in ${SECONDS_PER_TARGET} s, ${cov:-cov ?}"
   if [ "$rc" -ne 0 ] || grep -qE 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|SUMMARY: (Address|Undefined|Leak)' "$log" \
      || [ -n "$(ls -A "$art")" ]; then
-    echo "fuzz_${t}_file: FAILED (log: $log, artifacts: $art)"
-    grep -E -A30 'ERROR:|runtime error:|fuzz_(model|gains)_file: ' "$log" | head -60
+    echo "$name: FAILED (log: $log, artifacts: $art)"
+    grep -E -A30 'ERROR:|runtime error:|fuzz_(model|gains)_file: |fuzz_log_csv: ' "$log" | head -60
     status=1
   fi
 done

@@ -22,7 +22,8 @@ TSOBS_BUILD_DIR=$BUILD_DIR bash .ci/build.sh -DCMAKE_BUILD_TYPE=RelWithDebInfo -
 # Leak detection on, the first error aborts; an ASAN_OPTIONS / UBSAN_OPTIONS of the caller wins.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
-# CLN's one static allocation that is never freed (tests/lsan.supp).
-export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp}
+# CLN's one static allocation that is never freed (tests/lsan.supp), not listed at exit: the
+# tests read tsobs's --json output with stderr merged (2>&1), where the list would break it.
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0}
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" --timeout 1800
 echo "sanitize.sh: $(( $(date +%s) - start )) s in all"

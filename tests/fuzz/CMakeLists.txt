@@ -1,4 +1,4 @@
-# libFuzzer targets for the model-file and gains-file readers (TSOBS_BUILD_FUZZERS, clang only).
+# libFuzzer targets for the model-file, gains-file and log readers (TSOBS_BUILD_FUZZERS, clang only).
 # Run them with .ci/fuzz.sh. The readers are compiled again here, into an instrumented copy of
 # the model library (coverage for libFuzzer, ASan, UBSan, assertions on), so that turning the
 # option on changes no other target of the build.
@@ -23,3 +23,11 @@ foreach(name fuzz_model_file fuzz_gains_file)
   target_compile_options(${name} PRIVATE ${_fuzz_flags} -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+
+# The log reader of the discrete observer (verify/src/log_csv.cpp, which needs only the model
+# library), compiled into its target with the same instrumentation.
+add_executable(fuzz_log_csv fuzz_log_csv.cpp ${PROJECT_SOURCE_DIR}/verify/src/log_csv.cpp)
+target_include_directories(fuzz_log_csv PRIVATE ${PROJECT_SOURCE_DIR}/verify/include)
+target_link_libraries(fuzz_log_csv PRIVATE tsobs_model_fuzz tsobs_warnings)
+target_compile_options(fuzz_log_csv PRIVATE ${_fuzz_flags} -fsanitize=fuzzer)
+target_link_options(fuzz_log_csv PRIVATE -fsanitize=fuzzer,address,undefined)
