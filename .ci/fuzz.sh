@@ -1,21 +1,20 @@
 #!/usr/bin/env bash
 # Fuzzes the model-file, gains-file and log readers with libFuzzer (clang, ASan + UBSan, assertions
 # on) for a bounded time each, and fails on any crash, leak, timeout, out-of-memory or sanitizer
-# report. Only the model library and the three fuzz targets are built (in ${TSOBS_FUZZ_BUILD_DIR:-build-fuzz}).
+# report. The targets are built in the sanitizer stage's tree (${TSOBS_ASAN_BUILD_DIR:-build-asan},
+# .ci/configure-asan.sh), against its instrumented model library: after .ci/sanitize.sh only the
+# three fuzz targets are left to build.
 #   TSOBS_FUZZ_SECONDS   time per target (default 60)
 # Findings are kept in $BUILD_DIR/fuzz-artifacts/<target>/: each one becomes a regression case
 # (tests/badinput/ + cases.tsv, or tests/model/test_fuzz_regressions.cpp).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 SRC=$PWD
-BUILD_DIR=${TSOBS_FUZZ_BUILD_DIR:-build-fuzz}
+BUILD_DIR=${TSOBS_ASAN_BUILD_DIR:-build-asan}
 SECONDS_PER_TARGET=${TSOBS_FUZZ_SECONDS:-60}
 start=$(date +%s)
 
-GEN=()
-if command -v ninja >/dev/null 2>&1; then GEN=(-G Ninja); fi
-cmake -S . -B "$BUILD_DIR" "${GEN[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-  -DTSOBS_BUILD_TESTS=ON -DTSOBS_BUILD_FUZZERS=ON -DTSOBS_BUILD_BENCHMARKS=OFF >/dev/null || exit 1
+TSOBS_ASAN_BUILD_DIR=$BUILD_DIR bash .ci/configure-asan.sh || exit 1
 cmake --build "$BUILD_DIR" --target fuzz_model_file fuzz_gains_file fuzz_log_csv -j"${TSOBS_JOBS:-2}" || exit 1
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1}

@@ -4,10 +4,10 @@
 #   1. Release build (build/) and ctest: unit tests, the problem set against every backend and
 #      the reference SDP solvers, the hard numerical cases, the regressions on the committed gains
 #      files, the bad-input corpus through the real binary;
-#   2. the same suite built with AddressSanitizer + UndefinedBehaviorSanitizer (.ci/sanitize.sh,
-#      build-asan/);
+#   2. the same suite built by clang with AddressSanitizer + UndefinedBehaviorSanitizer
+#      (.ci/sanitize.sh, build-asan/);
 #   3. libFuzzer on the model-file, gains-file and log readers, about a minute each (.ci/fuzz.sh,
-#      build-fuzz/; TSOBS_FUZZ_SECONDS changes the time).
+#      in build-asan/ too; TSOBS_FUZZ_SECONDS changes the time).
 # Every stage runs even when an earlier one failed, so one CI run reports all failures.
 # After a change, `ctest --test-dir build` re-runs stage 1 alone in seconds.
 set -uo pipefail

@@ -4,6 +4,12 @@ include(Catch)
 # One Catch2 executable per module, so a module's tests build against that module alone.
 add_library(tsobs_catch_main STATIC catch_main.cpp)
 target_link_libraries(tsobs_catch_main PUBLIC Catch2::Catch2)
+# The test code itself is compiled at -O1 in a Release build; the libraries under test keep the
+# build's -O3. Measured (GCC 12): tests/model/test_detectability.cpp compiles in 39 s at -O1
+# against 57 s at -O3, and the test sources are a third of the build; the tests' run time is the
+# libraries' (ctest took the same time within noise).
+set(_tsobs_test_opt $<$<CONFIG:Release>:-O1>)
+target_compile_options(tsobs_catch_main PRIVATE ${_tsobs_test_opt})
 
 foreach(area model synth verify pipeline codegen)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp)
@@ -11,6 +17,7 @@ foreach(area model synth verify pipeline codegen)
     add_executable(test_${area} ${_srcs})
     target_link_libraries(test_${area} PRIVATE tsobs_catch_main tsobs::${area} tsobs_warnings)
     target_compile_definitions(test_${area} PRIVATE TSOBS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    target_compile_options(test_${area} PRIVATE ${_tsobs_test_opt})
     catch_discover_tests(test_${area} PROPERTIES ENVIRONMENT "TSOBS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   endif()
 endforeach()

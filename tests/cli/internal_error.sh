@@ -9,7 +9,8 @@
 # shadow memory needs terabytes of address space (and whose allocator aborts instead of throwing).
 source "$(dirname "$0")/lib.bash" "$@"
 BENCH=$(dirname "$TSOBS")/benchmarks/tsobs_bench
-if ldd "$TSOBS" 2>/dev/null | grep -q libasan; then
+# (GCC links the ASan runtime as libasan.so, clang into the binary: look for its entry point.)
+if grep -qa __asan_init "$TSOBS"; then
   echo "skipped: AddressSanitizer build"
   exit 0
 fi
