@@ -75,6 +75,7 @@ class ScaledPlant final : public Plant {
   ScaledPlant(std::shared_ptr<const Plant> base, Vec d) : base_(std::move(base)), d_(std::move(d)) {}
   int states() const override { return base_->states(); }
   int inputs() const override { return base_->inputs(); }
+  std::string description() const override { return base_->description() + ", in scaled coordinates"; }
   Vec f(const Vec& x, const Vec& u) const override { return base_->f(d_.cwiseProduct(x), u).cwiseQuotient(d_); }
   Mat jacobian(const Vec& x, const Vec& u) const override { return similar(base_->jacobian(d_.cwiseProduct(x), u), d_); }
   Vec premises(const Vec& x) const override { return base_->premises(d_.cwiseProduct(x)); }

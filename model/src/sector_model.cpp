@@ -71,6 +71,7 @@ class SectorPlant final : public Plant {
       : n_(n), m_(m), vars_(vars), f_(std::move(f)), jac_(std::move(jac)), prem_(std::move(premises)) {}
   int states() const override { return n_; }
   int inputs() const override { return m_; }
+  std::string description() const override { return "the plant file's own x' = A(x)x + B(x)u"; }
   Vec f(const Vec& x, const Vec& u) const override {
     const std::vector<double> v = vars(x, u);
     Vec dx(n_);

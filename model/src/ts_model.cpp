@@ -88,6 +88,11 @@ class LinearPremiseTsPlant final : public Plant {
   int inputs() const override { return model_.m(); }
   Vec f(const Vec& x, const Vec& u) const override { return model_.ts_rhs(x, u); }
   Vec premises(const Vec& x) const override { return model_.premise_values(x); }
+  std::string description() const override {
+    return model_.rules() == 1 ? "the linear model x' = Ax + Bu"
+                               : "the T-S model itself, x' = sum_i h_i(z(x)) (A_i x + B_i u) (the model file has no "
+                                 "other plant)";
+  }
   // q_j = Σ_a coeffs_j(a)·x(a), summed as premise_values sums it; f is the T-S model itself.
   std::optional<PlantCSource> c_source(const CCode& code) const override {
     PlantCSource out;

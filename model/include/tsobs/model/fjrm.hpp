@@ -60,6 +60,10 @@ class FjrmPlant final : public Plant {
   Vec premises(const Vec& x) const override;
   /// premises() and f() in C, the same expressions in the same order (docs/design.md §12).
   std::optional<PlantCSource> c_source(const CCode& code) const override;
+  std::string description() const override {
+    return coords_ == FjrmCoordinates::Full ? "the FJRM's nonlinear dynamics (docs/design.md §1)"
+                                            : "the FJRM's nonlinear dynamics in twist coordinates (docs/design.md §1)";
+  }
 
   /// z(d) = k1 + k2|d| + k3 d².
   double z(double d) const;

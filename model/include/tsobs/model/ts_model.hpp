@@ -78,6 +78,8 @@ class Plant {
     (void)code;
     return std::nullopt;
   }
+  /// What f is, for reports ("the plant file's own x' = A(x)x + B(x)u", ...).
+  virtual std::string description() const { return "the model's nonlinear plant x' = f(x, u)"; }
 };
 
 struct TSModel {
