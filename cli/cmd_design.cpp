@@ -208,16 +208,28 @@ nlohmann::json infeasibility_json(const verify::InfeasibilityProof& p) {
 }
 
 /// The report of the design a backend returned (finished or stopped).
-void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result& r, const pipeline::Settings& s) {
+/// solver: the "Solver: ..." lines, printed after the verdict when the verdict is infeasible (the
+/// backend's status and the point it ended at are details of the proof then, not the result).
+void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result& r, const pipeline::Settings& s,
+                   const std::string& solver) {
   const GainsFile& g = *r.gains;
   const verify::Certificate& cert = r.certificate;
-  if (!r.finished)
-    rep << "  The backend did not finish (" << synth::to_string(r.run.result.status)
-        << "); the point below is what it stopped at, checked anyway:\n";
-  rep << (r.finished ? "Design" : "Stopped at") << ": alpha = " << fmt(g.alpha, 10) << ", beta* = " << fmt(g.beta, 10)
-      << ", cond(P) = " << fmt(g.cond_P, 4) << ", max Re eig(A_i - G_i C) = " << fmt(cert.max_real_eig_rules)
-      << " (random convex combinations: " << fmt(cert.max_real_eig_combinations) << ")\n";
-  if (!r.limits.empty()) {
+  const bool infeasible = r.verdict == verify::Verdict::Infeasible && r.infeasibility;
+  if (infeasible) {
+    report_infeasibility(rep, *r.infeasibility);
+    rep << "  " << solver;
+    rep << "  the point the backend ended at is not a design: alpha = " << fmt(g.alpha, 10) << ", beta* = "
+        << fmt(g.beta, 10) << ", cond(P) = " << fmt(g.cond_P, 4) << "; " << cert.message << "\n";
+  } else {
+    rep << solver;
+    if (!r.finished)
+      rep << "  The backend did not finish (" << synth::to_string(r.run.result.status)
+          << "); the point below is what it stopped at, checked anyway:\n";
+    rep << (r.finished ? "Design" : "Stopped at") << ": alpha = " << fmt(g.alpha, 10) << ", beta* = " << fmt(g.beta, 10)
+        << ", cond(P) = " << fmt(g.cond_P, 4) << ", max Re eig(A_i - G_i C) = " << fmt(cert.max_real_eig_rules)
+        << " (random convex combinations: " << fmt(cert.max_real_eig_combinations) << ")\n";
+  }
+  if (!r.limits.empty() && !infeasible) {
     rep << "  active bounds (the optimum is limited by them, not by the plant):";
     for (const auto& b : r.limits) rep << " [" << b << "]";
     rep << "\n";
@@ -244,9 +256,8 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
                 *std::min_element(r.scaling->exponents.begin(), r.scaling->exponents.end()))
         << "); a smaller --bound-p (a better conditioned P~) may keep them provable in the original "
            "coordinates\n";
-  if (r.verdict == verify::Verdict::Infeasible && r.infeasibility) {
-    rep << "  the point the backend ended at: " << cert.message << "\n";
-    report_infeasibility(rep, *r.infeasibility);
+  if (infeasible) {
+    // the verdict came first
   } else if (r.finished) {
     rep << "Verdict: " << verify::to_string(r.verdict) << " - " << cert.message << "\n";
   } else {
@@ -335,8 +346,14 @@ int run_design(const DesignCommand& o) {
   j["backend"] = r.backend;
   j["formulation"] = o.formulation;
   j["formulation_used"] = ds.reduced ? "reduced" : "full";
-  rep << "Design: " << model.name << ", condition " << info.name << " (" << info.inequality << "), objective "
-      << synth::to_string(ds.objective) << ", backend " << r.backend
+  // nominal proves the observer only when its premises are measured: say which this model's are.
+  const std::string premise_note =
+      ds.condition != Condition::Nominal ? std::string()
+      : model.premises_measured()        ? std::string("; premises measured")
+                                         : std::string("; premises NOT measured: it proves the local error dynamics, "
+                                                       "not the observer");
+  rep << "Design: " << model.name << ", condition " << info.name << " (" << info.inequality << premise_note
+      << "), objective " << synth::to_string(ds.objective) << ", backend " << r.backend
       << (ds.reduced ? (o.formulation == "auto" ? ", reduced formulation (auto)" : ", reduced formulation") : "")
       << "\n";
   rep << "  " << model.rules() << " rules, " << model.n() << " states, " << model.p() << " output(s); epsilon "
@@ -377,10 +394,11 @@ int run_design(const DesignCommand& o) {
     }
     if (!r.beta_note.empty()) rep << "Required beta: " << r.beta_note << "\n";
     const synth::SolveResult& sr = r.run.result;
-    rep << "Solver: " << synth::to_string(sr.status) << " (" << sr.raw_status_name << ", code " << sr.raw_status << "), "
-        << sr.iterations << " iterations, " << fmt(r.run.solve_time_s, 3) << " s; objective " << fmt(r.run.objective, 10)
-        << "\n";
-    if (!sr.message.empty()) rep << "  " << sr.message << "\n";
+    std::ostringstream solver;
+    solver << "Solver: " << synth::to_string(sr.status) << " (" << sr.raw_status_name << ", code " << sr.raw_status
+           << "), " << sr.iterations << " iterations, " << fmt(r.run.solve_time_s, 3) << " s; objective "
+           << fmt(r.run.objective, 10) << "\n";
+    if (!sr.message.empty()) solver << "  " << sr.message << "\n";
     j["status"] = synth::to_string(sr.status);
     j["finished"] = r.finished;
     j["raw_status"] = sr.raw_status;
@@ -403,15 +421,16 @@ int run_design(const DesignCommand& o) {
                       {"why_not", rec.ok ? nlohmann::json(nullptr) : nlohmann::json(rec.why)}};
     }
     if (r.outcome == pipeline::Outcome::NoDesign && r.verdict == verify::Verdict::Infeasible) {
-      report_infeasibility(rep, *r.infeasibility);
+      report_infeasibility(rep, *r.infeasibility);  // the verdict leads, the solver's status is a detail of it
+      rep << "  " << solver.str();
       for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
     } else if (r.outcome == pipeline::Outcome::NoDesign) {
-      rep << "Verdict: INCONCLUSIVE - the backend returned no usable point.\n";
+      rep << solver.str() << "Verdict: INCONCLUSIVE - the backend returned no usable point.\n";
       for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
     } else {
-      report_design(rep, j, r, settings);
+      report_design(rep, j, r, settings, solver.str());
       if (r.verified() && o.robustness) robustness_s = report_robustness(rep, j, model, r, settings);
       sampled_ok = report_sample_period(rep, j, model, r, o);
       if (r.verified() && sampled_ok && !o.output.empty()) {

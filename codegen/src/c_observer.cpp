@@ -149,7 +149,10 @@ CObserver generate_c_observer(const TSModel& model, const GainsFile& gains, cons
   h += comment_item("Model:        ", model.name + ", fingerprint " + model_fingerprint(model) + "; " + std::to_string(n) +
                                          " states, " + std::to_string(m) + " inputs, " + std::to_string(p) + " outputs, " +
                                          std::to_string(r) + " rules");
-  h += comment_item("Condition:    ", gains.condition + " (" + info.inequality + "), objective " + gains.objective +
+  const std::string premise_note = info.id != Condition::Nominal ? std::string()
+                                   : model.premises_measured()      ? std::string("; premises measured")
+                                                                    : std::string("; premises not measured");
+  h += comment_item("Condition:    ", gains.condition + " (" + info.inequality + premise_note + "), objective " + gains.objective +
                                          ", alpha = " + fmt(gains.alpha, 6) +
                                          (info.has_beta ? ", beta* = " + fmt(gains.beta, 6) : std::string()));
   h += comment_item("Verdict:      ", std::string(verify::to_string(cont.verdict)) + " (tsobs verify, continuous time): margin " +

@@ -8,7 +8,7 @@ namespace tsobs {
 namespace {
 
 constexpr std::array<ConditionInfo, 4> kConditions{{
-    {Condition::Nominal, "nominal", "He(P A_i - W_i C) + 2 alpha P < 0 (measured premises)",
+    {Condition::Nominal, "nominal", "He(P A_i - W_i C) + 2 alpha P < 0",
      /*has_beta=*/false, /*common_gain=*/false, /*on_jacobian_vertices=*/false, /*needs_mismatch=*/false,
      /*scaling_exact=*/true, ObserverCoverage::MeasuredPremises,
      "the observer when the premises are measured; otherwise only the local error dynamics"},
