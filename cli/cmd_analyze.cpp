@@ -1,6 +1,7 @@
 // tsobs analyze MODEL [--json]: the T-S model, premise bounds, per-rule eigenvalues, the
 // detectability report in the state names and the observable quotient when one is needed.
 #include "commands.hpp"
+#include "design_options.hpp"
 #include "print.hpp"
 
 #include "tsobs/model/detectability.hpp"
@@ -75,7 +76,7 @@ Runner add_analyze(CLI::App& app) {
   app.add_option("MODEL", o->model_path, "Model file (JSON)")->required()->check(CLI::ExistingFile);
   app.add_flag("--json", o->json, "Print one JSON object instead of the text report");
   app.add_option("--alpha", o->alpha, "Decay rate: modes with Re(lambda) >= -alpha must be observable")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finite_number("the decay rate alpha", 0.0, false));
   app.add_option("--write-quotient", o->write_quotient,
                  "Write the observable quotient model (general T-S model file) to this path");
   return [o] { return run_analyze(*o); };

@@ -61,7 +61,7 @@ int run_estimate(const EstimateOptions& o) {
   ls.sample_time = o.sampling.sample_time;
   ls.column_map = parse_map(o.map);
   if (!o.csv.empty()) check_output_path(o.csv, "--csv");
-  if (!o.plot.empty()) check_output_path(o.plot, "--plot");
+  if (!o.plot.empty()) check_plot_path(o.plot, "--plot");
   const verify::SampleLog log = verify::read_sample_log(o.data, model, ls);
   if (!o.plot.empty() && static_cast<int>(log.state_columns.size()) != model.n())
     throw std::invalid_argument("--plot: the log has " + std::to_string(log.state_columns.size()) + " of the " +
@@ -114,7 +114,7 @@ int run_estimate(const EstimateOptions& o) {
     text << "  CSV: " << o.csv << "\n";
   }
   if (!o.plot.empty()) {
-    verify::plot_png(o.plot, model, verify::as_simulation_result(model, g, r));
+    verify::plot_simulation(o.plot, model, verify::as_simulation_result(model, g, r));
     text << "  plot: " << o.plot << "\n";
   }
   if (o.json) std::cout << j.dump(2) << "\n"; else std::cout << text.str();
@@ -131,11 +131,14 @@ Runner add_estimate(CLI::App& app) {
       ->check(CLI::ExistingFile);
   add_sample_time_options(app, o->sampling, "The sample period [s] the log's rows must be spaced by (default: the log's spacing)",
                           SampleTimeFlag::Independent);
-  app.add_option("--xhat0", o->xhat0, "Initial estimate, one value per state (default: zero)")->expected(-1);
+  app.add_option("--xhat0", o->xhat0, "Initial estimate, one value per state, separated by spaces or commas (default: zero)")
+      ->expected(-1)
+      ->delimiter(',');
   app.add_option("--map", o->map, "COLUMN=NAME: read the log column COLUMN (t, u_<input>, y_<output>, a state) from NAME")
       ->expected(-1);
   app.add_option("--csv", o->csv, "Write t, NAME_hat, e_NAME per sample as CSV");
-  app.add_option("--plot", o->plot, "Write the estimate against the true states as PNG (the log must have every state)");
+  app.add_option("--plot", o->plot, "Write the estimate against the true states (the log must have every state); the format by the "
+                 "extension: .png, .pdf or .svg");
   app.add_flag("--json", o->json, "Print one JSON object");
   return [o] { return run_estimate(*o); };
 }

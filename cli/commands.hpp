@@ -20,6 +20,9 @@ inline constexpr int kExitInternal = 3;
 /// Rejects an output path that cannot be written (a directory, a missing or read-only parent
 /// directory) before any work is done; nothing is created. Throws std::invalid_argument naming `flag`.
 void check_output_path(const std::string& path, const char* flag);
+/// check_output_path for a plot, and its extension: .png, .pdf or .svg (the format gnuplot writes,
+/// verify::plot_format); anything else is refused before any work is done.
+void check_plot_path(const std::string& path, const char* flag);
 
 /// The positional MODEL and GAINS arguments of the commands that read a design (verify, simulate,
 /// estimate, export-c).

@@ -1,6 +1,8 @@
 // tsobs: LMI-based observer synthesis for Takagi–Sugeno fuzzy models.
 #include "commands.hpp"
 
+#include "tsobs/verify/simulate.hpp"
+
 #include <filesystem>
 #include <exception>
 #include <unistd.h>
@@ -25,6 +27,33 @@ void check_output_path(const std::string& path, const char* flag) {
     throw std::invalid_argument(std::string(flag) + ": cannot write '" + path + "': directory '" + parent.string() +
                                 "' is not writable");
 }
+
+void check_plot_path(const std::string& path, const char* flag) {
+  check_output_path(path, flag);
+  tsobs::verify::plot_format(path, flag);
+}
+
+namespace {
+/// CLI11's "Could not convert: --x0 = 1,a" as a message that says what was expected.
+std::string conversion_message(const CLI::App& app, const std::string& what) {
+  const std::string prefix = "Could not convert: ";
+  const auto eq = what.find(" = ");
+  if (what.rfind(prefix, 0) != 0 || eq == std::string::npos) return what;
+  const std::string name = what.substr(prefix.size(), eq - prefix.size());
+  const std::string value = what.substr(eq + 3);
+  const CLI::Option* opt = nullptr;
+  for (const CLI::App* sub : app.get_subcommands()) {
+    opt = sub->get_option_no_throw(name);
+    if (opt) break;
+  }
+  if (!opt) opt = app.get_option_no_throw(name);
+  std::string type = opt ? opt->get_type_name() : std::string();
+  type = type.substr(0, type.find(':'));
+  const std::string kind = type == "FLOAT" ? "a number" : type == "INT" ? "an integer" : type == "UINT" ? "an integer >= 0" : "a value of type " + type;
+  const bool many = opt && opt->get_expected_max() > 1;
+  return name + ": expected " + (many ? "values, each " + kind + ", separated by spaces or commas (e.g. " + name + " 1 0 or " + name + " 1,0)" : kind) + ", got '" + value + "'";
+}
+}  // namespace
 
 void add_model_and_gains(CLI::App& app, std::string& model_path, std::string& gains_path) {
   app.add_option("MODEL", model_path, "Model file (JSON)")->required()->check(CLI::ExistingFile);
@@ -70,6 +99,9 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::ConversionError& e) {
+    std::cerr << conversion_message(app, e.what()) << "\nRun with --help for more information.\n";
+    return kExitBadInput;
   } catch (const CLI::ParseError& e) {
     app.exit(e);  // prints the message
     return kExitBadInput;

@@ -16,6 +16,7 @@
 #include <fstream>
 #include <limits>
 #include <numbers>
+#include <sstream>
 
 using namespace tsobs;
 using namespace tsobs::verify;
@@ -215,7 +216,7 @@ TEST_CASE("simulate: domain exit is reported", "[unit][simulate]") {
   m.domain = d;
   SimulationSettings s;
   s.t_end = 2.0;
-  s.input = [](double) { return Vec::Ones(1); };
+  s.input.u = [](double) { return Vec::Ones(1); };
   const SimulationResult r = simulate(m, gains_for(m, {M(1, 1, {1})}), s);
   INFO(r.message);
   REQUIRE(r.finite);
@@ -250,7 +251,7 @@ TEST_CASE("simulate: bad input", "[unit][simulate][badinput]") {
   s.t_end = -1;
   REQUIRE_THROWS_WITH(simulate(m, g, s), Contains("t_end"));
   s = SimulationSettings{};
-  s.input = [](double) { return Vec::Ones(2); };
+  s.input.u = [](double) { return Vec::Ones(2); };
   REQUIRE_THROWS_WITH(simulate(m, g, s), Contains("input"));
   REQUIRE_NOTHROW(SimulationSettings{}.validate(2));
   // Two rules, premises not linear in the state (no coeffs) and no plant: nothing to simulate.
@@ -329,7 +330,7 @@ TEST_CASE("simulate: FJRM from rest leaves the paper's domain", "[unit][simulate
   }
 }
 
-TEST_CASE("write_csv and plot_png", "[unit][simulate][output]") {
+TEST_CASE("write_csv and plot_simulation", "[unit][simulate][output]") {
   const TSModel m = linear_model(kA, kB, kC);
   SimulationSettings s;
   s.t_end = 8.0;
@@ -348,7 +349,7 @@ TEST_CASE("write_csv and plot_png", "[unit][simulate][output]") {
   for (std::string line; std::getline(f, line);) ++lines;
   CHECK(lines == r.t.size() + 1);
 
-  plot_png(png.string(), m, r);
+  plot_simulation(png.string(), m, r);
   std::ifstream p(png, std::ios::binary);
   char sig[8] = {};
   p.read(sig, 8);
@@ -360,6 +361,27 @@ TEST_CASE("write_csv and plot_png", "[unit][simulate][output]") {
     if (e.path().filename().string().find(".tmp-") != std::string::npos) ++others;
   CHECK(others == 0);
 
+  // The format is the extension: PDF (pdfcairo) and SVG; anything else is refused, nothing written.
+  plot_simulation((dir / "linear.PDF").string(), m, r);
+  {
+    std::ifstream q(dir / "linear.PDF", std::ios::binary);
+    char head[5] = {};
+    q.read(head, 4);
+    CHECK(std::string(head) == "%PDF");
+  }
+  plot_simulation((dir / "linear.svg").string(), m, r);
+  {
+    std::ifstream q(dir / "linear.svg");
+    std::stringstream ss;
+    ss << q.rdbuf();
+    CHECK(ss.str().find("<svg") != std::string::npos);
+  }
+  CHECK(plot_format("a/b.Png", "--plot") == PlotFormat::Png);
+  REQUIRE_THROWS_WITH(plot_simulation((dir / "linear.jpg").string(), m, r),
+                      Contains("unknown extension '.jpg'") && Contains(".png, .pdf or .svg"));
+  REQUIRE_THROWS_WITH(plot_format("plot", "--plot"), Contains("--plot: 'plot': no extension"));
+  CHECK_FALSE(std::filesystem::exists(dir / "linear.jpg"));
+
   // The FJRM run, for the paper's Figs 5–9 layout (6 states, exit marker).
   FjrmOptions o;
   o.premises = FjrmPremises::Z2;
@@ -370,7 +392,7 @@ TEST_CASE("write_csv and plot_png", "[unit][simulate][output]") {
   SimulationSettings fs;
   fs.t_end = 10.0;
   const SimulationResult fr = simulate(fm, fg, fs);
-  plot_png((dir / "fjrm.png").string(), fm, fr);
+  plot_simulation((dir / "fjrm.png").string(), fm, fr);
   CHECK(std::filesystem::file_size(dir / "fjrm.png") > 10000);
   if (!std::getenv("TSOBS_TEST_OUTPUT")) std::filesystem::remove_all(dir);
 }

@@ -95,15 +95,18 @@ SampleLog parse_sample_log(const std::string& text, const std::string& source, c
     while (std::getline(is, line)) lines.push_back(line);
   }
   while (!lines.empty() && trim(lines.back()).empty()) lines.pop_back();
-  if (lines.empty()) throw std::invalid_argument(src + "empty file: expected a header row (t, u_..., y_...) and samples");
+  if (lines.empty())
+    throw std::invalid_argument(src + (settings.inputs_only ? "empty file: expected a header row (t, u_...) and rows"
+                                                            : "empty file: expected a header row (t, u_..., y_...) and samples"));
 
   // --- the expected columns, and --map
   std::map<std::string, Column> expected;
   expected["t"] = {Kind::Time, 0};
   for (int i = 0; i < model.m(); ++i) expected[log_input_column(model.inputs[i])] = {Kind::Input, i};
   const std::vector<std::string> outs = output_names(model);
-  for (int j = 0; j < model.p(); ++j) expected[log_output_column(outs[j])] = {Kind::Output, j};
   std::map<std::string, Column> optional;
+  for (int j = 0; j < model.p(); ++j)
+    (settings.inputs_only ? optional : expected)[log_output_column(outs[j])] = {settings.inputs_only ? Kind::Ignored : Kind::Output, j};
   for (int s = 0; s < model.n(); ++s) {
     optional[model.states[s]] = {Kind::State, s};
     optional[model.states[s] + "_hat"] = {Kind::Ignored, s};
@@ -135,7 +138,8 @@ SampleLog parse_sample_log(const std::string& text, const std::string& source, c
       for (const auto& [k, v] : expected)
         if (k != "t") list += ", " + k;
       throw std::invalid_argument(src + col + ": unknown column (expected " + list +
-                                  ", optionally the states and their _hat / e_ columns; --map renames a column)");
+                                  (settings.inputs_only ? ", optionally the y_ columns, the states and their _hat / e_ columns)"
+                                                        : ", optionally the states and their _hat / e_ columns; --map renames a column)"));
     }
     if (!seen.emplace(name, static_cast<int>(c + 1)).second)
       throw std::invalid_argument(src + col + ": column '" + name + "' given twice (also column " +
@@ -197,6 +201,16 @@ SampleLog parse_sample_log(const std::string& text, const std::string& source, c
   }
   const std::size_t N = log.t.size();
   if (N == 0) throw std::invalid_argument(src + "no samples: the file has a header row only");
+
+  if (settings.inputs_only) {  // an input profile: strictly increasing times, any spacing
+    for (std::size_t k = 1; k < N; ++k)
+      if (!(log.t[k] > log.t[k - 1]))
+        throw std::invalid_argument(src + "row " + std::to_string(k + 1) + " (line " + std::to_string(k + 2) +
+                                    "), column 't': t = " + fmt(log.t[k], 10) + " does not increase (previous row " +
+                                    fmt(log.t[k - 1], 10) + ")");
+    log.sample_time = N > 1 ? (log.t.back() - log.t.front()) / static_cast<double>(N - 1) : 0.0;
+    return log;
+  }
 
   // --- the sample period, and evenly spaced rows
   if (settings.sample_time) {

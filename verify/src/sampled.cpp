@@ -8,7 +8,8 @@ namespace tsobs::verify::detail {
 
 OdeResult integrate_sampled(const std::function<Vec(const Vec&, const Vec&)>& plant, const DiscreteObserver& observer,
                             const std::function<Vec(double)>& input, const Vec& z0, const std::vector<double>& samples,
-                            const OdeSettings& os, const std::function<bool(double, const Vec&)>& stop) {
+                            const OdeSettings& os, const std::function<bool(double, const Vec&)>& stop,
+                            const std::vector<Vec>& noise) {
   const Eigen::Index n = z0.size() / 2;
   const double T = observer.sample_time();
   const Mat& C = observer.observer().model().C;
@@ -31,7 +32,8 @@ OdeResult integrate_sampled(const std::function<Vec(const Vec&, const Vec&)>& pl
     // horizon's remainder, not a sample).
     if (t1 - t0 < T * (1.0 - 1e-9)) break;
     const Vec u = input(t0);
-    const Vec y = C * x;
+    Vec y = C * x;
+    if (!noise.empty()) y += noise.at(k);
     const OdeResult seg = integrate_dopri45([&](double, const Vec& xs) { return plant(xs, u); }, t0, x, {t1}, os);
     out.steps += seg.steps;
     out.rejected_steps += seg.rejected_steps;

@@ -35,6 +35,11 @@ struct LogReadSettings {
   /// deviation of T; 1e-3 leaves room for timestamps printed with 10 significant digits (the
   /// simulation CSV's) over 1e6 periods.
   double time_tolerance = 1e-3;
+  /// An input profile rather than a log (`simulate --input-csv`): only t and the u_<input>
+  /// columns are required (y_<output> columns are allowed and ignored), and the rows need not be
+  /// evenly spaced, but t must increase strictly; sample_time is then the mean spacing (0 for one
+  /// row) and time_tolerance is unused.
+  bool inputs_only = false;
   /// Throws std::invalid_argument naming the field.
   void validate() const;
 };

@@ -4,9 +4,11 @@
 #include "tsobs/model/gains_file.hpp"
 #include "tsobs/model/ts_model.hpp"
 #include "tsobs/verify/discrete_observer.hpp"
+#include "tsobs/verify/input_signal.hpp"
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -23,8 +25,19 @@ struct SimulationSettings {
   /// state (0.1 rad / 0.1 rad/s for the FJRM: small against the domain, large against the
   /// integration tolerances).
   Vec error0;
-  /// Input u(t); default sin(πt) on every input (the paper's test input).
-  std::function<Vec(double)> input;
+  /// Input u(t) (input_signal.hpp); input.u empty: sin(πt) on every input (the paper's test
+  /// input). It must be finite at every sample time (checked before the run).
+  InputSignal input;
+  /// Measurement noise: the standard deviation of the Gaussian noise v added to each output
+  /// (size p), y = Cx + v being what the observer sees. Empty: no noise. The noise is piecewise
+  /// constant: one draw per interval of noise_dt from t = 0 (the continuous observer; the
+  /// integrator restarts at every jump, so the run stays deterministic and accurate), or one
+  /// draw per sample period, held with y (the discrete observer).
+  Vec noise_sigma;
+  /// The continuous observer's noise interval [s]; 0: output_dt. Must be 0 with sample_time > 0.
+  double noise_dt = 0.0;
+  std::uint64_t noise_seed = 1;   ///< gaussian_noise(): the same seed, the same noise
+  bool has_noise() const { return noise_sigma.size() != 0; }
   /// Sample period T [s] of the discrete observer (docs/design.md §12); 0: the continuous observer.
   /// When > 0 the plant runs in continuous time with u held over each period, the observer is
   /// the discrete map (discrete_observer.hpp), and the samples are t = kT (output_dt is unused).
@@ -37,8 +50,11 @@ struct SimulationResult {
   std::string message = "simulate() was not called.";
   std::vector<double> t;
   std::vector<Vec> x, xhat;           ///< sampled at output_dt (the sample period T when discrete)
-  /// The input and the measured output y = Cx at each sample: the log that `tsobs estimate` replays.
+  /// The input and the measured output y = Cx + v (v: the noise, zero without) at each sample:
+  /// the log that `tsobs estimate` replays.
   std::vector<Vec> u, y;
+  /// What was integrated as the plant: "the plant file's x' = A(x)x + B(x)u", ...
+  std::string plant;
   Vec relative_error;                 ///< Eq 37 per state: ‖x_i − x̂_i‖₂ / ‖x_i‖₂ over the horizon
   Vec final_error;                    ///< |e_i(t_end)|
   Vec rms_error;                      ///< per state
@@ -57,6 +73,22 @@ struct SimulationResult {
   /// Same for the estimate x̂ (its premises are clipped to their bounds outside).
   double estimate_time_in_domain = 1.0;
   double first_exit_time = -1.0;      ///< first sample time the plant was outside the domain (−1: never)
+  double estimate_first_exit_time = -1.0;  ///< same for the estimate x̂
+  /// Measurement noise (SimulationSettings::noise_sigma non-empty): the largest ‖v‖ over the
+  /// horizon, and the sample standard deviation of the noise per output.
+  double noise_max = 0.0;
+  Vec noise_std;
+  /// The continuous observer with noise: ‖e‖_P = sqrt(eᵀPe) obeys w' <= −αw + g‖v‖,
+  /// g = max_i ‖P^{1/2} G_i‖₂, when the certified V' <= −2αV holds along the run (the observer
+  /// proved, plant and estimate in the domain) and the premises do not see the noise (estimated
+  /// premises, or dmvt). Then ‖e(t)‖_P <= e^{−αt}‖e(0)‖_P + (1 − e^{−αt})·g·noise_max/α, and the
+  /// error settles in the ball ‖e‖ <= noise_ball = g·noise_max / (α·sqrt(λ_min(P))). NaN when it
+  /// does not apply (α = 0, measured premises, no noise, the discrete observer: see
+  /// noise_bound_note).
+  double noise_ball = std::numeric_limits<double>::quiet_NaN();
+  /// max over the samples of ‖e_k‖_P over that bound (<= 1: the run obeys it); NaN as above.
+  double noise_envelope_ratio = std::numeric_limits<double>::quiet_NaN();
+  std::string noise_bound_note;  ///< why noise_ball is NaN, when it is
   int steps = 0, rejected_steps = 0;
   bool finite = true;                 ///< false when the integration blew up (then it stops)
 };
@@ -71,20 +103,30 @@ struct SimulationResult {
 SimulationResult simulate(const TSModel& model, const GainsFile& gains, const SimulationSettings& s);
 
 void write_csv(const std::string& path, const TSModel& model, const SimulationResult& r);
+
+enum class PlotFormat { Png, Pdf, Svg };
+/// The format of a plot file by its extension: .png, .pdf or .svg (any case). Throws
+/// std::invalid_argument starting with `field` for any other name.
+PlotFormat plot_format(const std::string& path, const std::string& field);
 /// Estimate vs true and error per state (the paper's Figs 5–9) and ‖e(t)‖ on a log scale with
-/// the certified envelope e^{−αt}, as PNG via gnuplot. Throws std::runtime_error when gnuplot fails.
-void plot_png(const std::string& path, const TSModel& model, const SimulationResult& r);
+/// the certified envelope e^{−αt}, via gnuplot (pngcairo or png, pdfcairo, svg: by plot_format),
+/// written to a temporary file and renamed. Throws std::invalid_argument for an unknown
+/// extension, std::runtime_error when gnuplot fails.
+void plot_simulation(const std::string& path, const TSModel& model, const SimulationResult& r);
 
 struct MonteCarloResult {
   int runs = 0;
-  int converged = 0;          ///< ‖e(t_end)‖ <= converge_ratio · ‖e(0)‖ (and finite)
+  /// ‖e(t_end)‖ <= converge_ratio · ‖e(0)‖ (+ the run's noise_ball with noise, when it applies)
+  /// and finite.
+  int converged = 0;
   double share_converged = 0.0;
   double worst_final_error = 0.0;  ///< max ‖e(t_end)‖ (∞ when a run blew up)
   double converge_ratio = 1e-2;
   int blown_up = 0;           ///< runs that stopped with non-finite or huge states
 };
 /// `runs` simulations with e(0) uniform in [−error_scale, error_scale] per state (std::mt19937_64
-/// seeded with `seed`), everything else from `s`.
+/// seeded with `seed`), everything else from `s`; with noise each run draws its own noise seed
+/// from the same generator, after its e(0).
 MonteCarloResult monte_carlo(const TSModel& model, const GainsFile& gains, const SimulationSettings& s,
                              int runs, double error_scale, std::uint64_t seed, double converge_ratio = 1e-2);
 
@@ -114,6 +156,15 @@ struct OdeResult {
 OdeResult integrate_dopri45(const std::function<Vec(double, const Vec&)>& f, double t0, const Vec& y0,
                             const std::vector<double>& sample_times, const OdeSettings& settings,
                             const std::function<bool(double, const Vec&)>& stop = {});
+
+/// integrate_dopri45 for an f that is smooth between the sample times but may jump at them:
+/// f(t, y, k) is evaluated on piece k, [sample_times[k−1], sample_times[k]] (piece 0 starts at
+/// t0), ends included: every step stays within one piece, and after landing on a sample the first
+/// stage is evaluated anew on the next piece instead of being reused (no FSAL across a jump).
+OdeResult integrate_dopri45_piecewise(const std::function<Vec(double, const Vec&, std::size_t)>& f, double t0,
+                                      const Vec& y0, const std::vector<double>& sample_times,
+                                      const OdeSettings& settings,
+                                      const std::function<bool(double, const Vec&)>& stop = {});
 
 /// Eq 37: ‖x_i − x̂_i‖₂ / ‖x_i‖₂ per state over the samples (NaN for a state that is zero throughout).
 Vec relative_error_eq37(const std::vector<Vec>& x, const std::vector<Vec>& xhat);
