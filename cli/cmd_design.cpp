@@ -505,7 +505,7 @@ int run_export(const ExportCommand& o) {
 Runner add_design(CLI::App& app) {
   auto o = std::make_shared<DesignCommand>();
   add_design_options(app, o->d);
-  app.add_option("--backend,-b", o->backend, "auto | ipopt | nlopt | barrier (auto: barrier, or ipopt for max-alpha)");
+  app.add_option("--backend,-b", o->backend, "auto | ipopt | nlopt | barrier (auto, the default: the barrier for every condition and objective)");
   app.add_option("--output", o->output, "Gains file to write (only when the design is verified)");
   app.add_option("--report", o->report_path, "Also write the text report to this file");
   app.add_option("--certificate", o->certificate,
