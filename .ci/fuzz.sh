@@ -14,13 +14,13 @@ BUILD_DIR=${TSOBS_ASAN_BUILD_DIR:-build-asan}
 SECONDS_PER_TARGET=${TSOBS_FUZZ_SECONDS:-60}
 start=$(date +%s)
 
-TSOBS_ASAN_BUILD_DIR=$BUILD_DIR bash .ci/configure-asan.sh || exit 1
-cmake --build "$BUILD_DIR" --target fuzz_model_file fuzz_gains_file fuzz_log_csv -j"${TSOBS_JOBS:-2}" || exit 1
-
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
 # CLN's one static allocation that is never freed (tests/lsan.supp).
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$SRC/tests/lsan.supp}
+TSOBS_ASAN_BUILD_DIR=$BUILD_DIR bash .ci/configure-asan.sh || exit 1
+cmake --build "$BUILD_DIR" --target fuzz_model_file fuzz_gains_file fuzz_log_csv -j"${TSOBS_JOBS:-2}" || exit 1
+
 status=0
 for t in model gains log; do
   name=fuzz_${t}_file
