@@ -77,6 +77,17 @@ nlohmann::json fjrm_model_json(const std::string& premise_set) {
           {"input_range", {-1.0, 1.0}}};
 }
 
+nlohmann::json fjrm_twist_model_json(const std::string& premise_set) {
+  if (premise_set != "z2" && premise_set != "paper16")
+    throw std::invalid_argument("premise_set: expected z2 or paper16, got '" + premise_set + "'");
+  return {{"plant", "fjrm"},
+          {"name", "fjrm-" + premise_set + "-twist"},
+          {"coordinates", "twist"},
+          {"premise_set", premise_set},
+          {"measured", {"x4"}},
+          {"input_range", {-1.0, 1.0}}};
+}
+
 nlohmann::json synthetic_model_json(int premises, std::uint64_t seed) {
   if (premises < 1 || premises > 20)
     throw std::invalid_argument("premises: expected 1..20, got " + std::to_string(premises));

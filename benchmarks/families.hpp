@@ -25,6 +25,11 @@ namespace tsobs::bench {
 /// Model-file JSON of the FJRM with y = (x1, x4); premise_set "z2" or "paper16".
 nlohmann::json fjrm_model_json(const std::string& premise_set);
 
+/// Model-file JSON of the FJRM twist model q = (x1 − x2, x2 − x3, x4, x5, x6) with the paper's
+/// sensor y = x4 (as examples/fjrm-twist.json: the observable quotient, docs/design.md §2);
+/// premise_set "z2" or "paper16". Used by the max-alpha rows (alpha.hpp).
+nlohmann::json fjrm_twist_model_json(const std::string& premise_set);
+
 /// Model-file JSON (general T-S form) of the synthetic family with `premises` premises
 /// (2^premises rules), seeded. Throws std::invalid_argument for premises outside [1, 20].
 nlohmann::json synthetic_model_json(int premises, std::uint64_t seed);

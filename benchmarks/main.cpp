@@ -11,6 +11,7 @@
 //
 // Not a test: it is not registered with ctest, and it reports the targets, it does not assert them.
 
+#include "alpha.hpp"
 #include "bench.hpp"
 #include "families.hpp"
 #include "measure.hpp"
@@ -513,6 +514,8 @@ int bench_main(int argc, char** argv) {
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "--child") return tsobs::bench::child_main(argc, argv);
   try {
+    // `tsobs_bench max-alpha ...`: the max-alpha rows (alpha.hpp), their own options and files.
+    if (argc > 1 && std::string(argv[1]) == "max-alpha") return tsobs::bench::alpha_main(argc - 1, argv + 1);
     return tsobs::bench::bench_main(argc, argv);
   } catch (const std::exception& e) {
     std::cerr << "tsobs_bench: " << e.what() << "\n";

@@ -2,6 +2,8 @@
 
 #include "spawn.hpp"
 
+#include "tsobs/model/format.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -23,7 +25,9 @@ ChildOutcome run_in_child(const ChildTask& task, double watchdog_s) {
   std::filesystem::remove(task.result_path);
   std::vector<std::string> args = {"tsobs_bench", "--child", task.model_path, task.solver,
                                    std::to_string(task.time_limit_s), task.workdir, task.result_path,
-                                   std::to_string(task.bound_p), std::to_string(task.bound_w)};
+                                   std::to_string(task.bound_p), std::to_string(task.bound_w),
+                                   task.condition, task.objective, fmt(task.alpha_max, 17),
+                                   fmt(task.alpha_rel_tol, 17), task.alpha_bracket};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
