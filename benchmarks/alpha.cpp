@@ -218,6 +218,13 @@ const SolverRecord* fastest_reference(const AlphaRow& row) {
     if (s.reference && !s.skipped && !s.runs.empty() && std::isfinite(s.objective()) &&
         (!best || total_time(s) < total_time(*best)))
       best = &s;
+  // References stopped by the same time limit tie: the one whose α is closer to tsobs's interval.
+  const Interval iv = tsobs_interval(row);
+  for (const auto& s : row.solvers)
+    if (best && &s != best && s.reference && !s.skipped && !s.runs.empty() && std::isfinite(s.objective()) &&
+        is_time_limit(s.status()) && is_time_limit(best->status()) &&
+        std::abs(distance(s.objective(), iv)) < std::abs(distance(best->objective(), iv)))
+      best = &s;
   return best;
 }
 
@@ -419,10 +426,10 @@ void write_md(const AlphaOptions& opt, const Machine& m, const std::vector<Alpha
   os << "- Elapsed: " << secs(elapsed_s) << " s (this session)\n";
   std::map<std::string, std::vector<std::string>> sessions;
   for (const auto& r : rows) sessions[r.session].push_back(r.label());
-  if (sessions.size() > 1) {
-    os << "- Rows were measured in " << sessions.size() << " sessions (--resume):\n";
-    for (const auto& [k, v] : sessions) os << "  - " << k << ": " << join(v, ", ") << "\n";
-  }
+  // The rows' own sessions (a --resume run rewrites the reports from rows measured earlier: the
+  // date, load and commit above are then this session's, not theirs).
+  os << "- Rows were measured in " << sessions.size() << " session(s):\n";
+  for (const auto& [k, v] : sessions) os << "  - " << k << ": " << join(v, ", ") << "\n";
   os << "\n## Problem and method\n\n"
      << "Every row maximises the decay rate alpha (`--objective max-alpha`, alpha <= alpha_max = "
      << fmt(opt.alpha_max, 6)
@@ -489,9 +496,14 @@ void write_md(const AlphaOptions& opt, const Machine& m, const std::vector<Alpha
       ++fjrm_rows;
       met += ok ? 1 : 0;
     }
+    // A reference stopped by the time limit did not finish: its time, and so the speed-up, is a
+    // lower bound.
+    const bool limited = ref && is_time_limit(ref->status());
     os << "| " << row.label() << " | " << (bar ? secs(total_time(*bar)) + " s" : "") << " | " << sci(iv.width)
-       << " | " << (counts(row) ? "yes" : "**no**") << " | " << (ref ? ref->solver : "none") << " | "
-       << (ref ? secs(total_time(*ref)) + " s" : "") << " | " << sci(d) << " | " << (std::isfinite(sp) ? g(sp, 3) + "x" : "")
+       << " | " << (counts(row) ? "yes" : "**no**") << " | " << (ref ? ref->solver : "none")
+       << (limited ? " (stopped by the time limit)" : "") << " | "
+       << (ref ? (limited ? ">= " : "") + secs(total_time(*ref)) + " s" : "") << " | " << sci(d) << " | "
+       << (std::isfinite(sp) ? (limited ? ">= " : "") + g(sp, 3) + "x" : "")
        << " | " << (row.is_fjrm() ? (ok ? "yes" : "**no**") : "(not a target row)") << " |\n";
   }
   os << "\nFJRM rows meeting the target: " << met << " of " << fjrm_rows << ".\n\n";
@@ -532,7 +544,10 @@ void write_md(const AlphaOptions& opt, const Machine& m, const std::vector<Alpha
         "ends); for the bisections it is the solver's own final bracket. The `solver` column is, for tsobs, the alpha "
         "search (all its solves), for a reference the sum of its solver processes over the steps. Every step (alpha, "
         "status, t, decision, time) is in "
-     << opt.name << "-steps.csv.\n\n## Notes (generated)\n\n";
+     << opt.name << "-steps.csv.\n\n";
+  if (fs::exists(fs::path(opt.out_dir) / "max-alpha-notes.md"))
+    os << "What the numbers say (the target, the causes, what was not run): max-alpha-notes.md, written by hand.\n\n";
+  os << "## Notes (generated)\n\n";
   bool any = false;
   for (const auto& n2 : run_notes) {
     os << "- " << n2 << "\n";

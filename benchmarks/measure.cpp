@@ -184,8 +184,9 @@ struct AlphaStep {
 /// a reference "optimal" or "not_optimal" (stopped short of its accuracy), the barrier "optimal" or
 /// "feasible" (the same for it) — with its margin variable t = cᵀx <= 0: cᵀx of the x it wrote, or
 /// its printed objective where it writes none (run_reference_solver reads CSDP's and DSDP's x only
-/// when they report optimal; DSDP's printed objective is that of its dual iterate, our x, which its
-/// dual-scaling method keeps feasible). The rule blocks then hold with margin ε, up to the solver's
+/// when they report optimal; DSDP's printed objective is that of its dual iterate y = our x, which
+/// on the step checked by hand — "Terminated Due to Indefinite Schur Complement" — had "D
+/// Infeasible: 0.00e+00" and a relative gap of 1e-6). The rule blocks then hold with margin ε, up to the solver's
 /// primal accuracy. Everything else is infeasible: clearly when the solver reports optimal (or
 /// infeasible) with t > 0; every other step is marked "clear": false (stopped short, time limit,
 /// failure) and decided by the same rule.

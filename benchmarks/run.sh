@@ -3,6 +3,7 @@
 #   benchmarks/run.sh                 full run (r up to 4096, 3 repeats), results in benchmarks/results/
 #   benchmarks/run.sh --quick         under a minute, results in benchmarks/results/quick/
 #   benchmarks/run.sh --max-rules 1024 --backends barrier,ipopt --references sdpa,dsdp,csdp
+#   benchmarks/run.sh max-alpha       the max-alpha rows (benchmarks/alpha.hpp), results in benchmarks/results/max-alpha.md
 # Build directory: $TSOBS_BENCH_BUILD_DIR (default <repo>/build-bench). Parallel jobs: $JOBS (default 2).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
