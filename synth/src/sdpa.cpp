@@ -16,7 +16,9 @@ namespace tsobs::synth {
 std::string sdpa_text(const Problem& problem, const std::string& comment) {
   problem.validate();
   if (problem.has_bilinear())
-    throw std::invalid_argument("max-alpha has a bilinear term; export with a fixed --alpha");
+    throw std::invalid_argument(
+        "max-alpha has a bilinear term; export with a fixed --alpha: --objective feasible --alpha A writes the margin "
+        "problem at alpha = A (minimise t; a design with decay rate A exists when t* <= 0)");
   const int m = problem.num_vars();
   if (m == 0) throw std::invalid_argument("the problem has no variables; SDPA needs at least one");
   const int nb = static_cast<int>(problem.blocks.size());
