@@ -4,21 +4,31 @@ project(tsobs VERSION 0.1.0 LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# Release by default, only when tsobs is the project being built: under add_subdirectory the
+# build type is the parent's (a cache FORCE here would change it for the whole build).
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(TSOBS_BUILD_TESTS "Build the Catch2 test suite" ON)
-option(TSOBS_BUILD_BENCHMARKS "Build the solve-time benchmark" ON)
+# Added with add_subdirectory, tsobs defaults to its libraries alone (README "Using tsobs from
+# CMake"): no program, tests, benchmark or install rules unless the parent asks for them.
+option(TSOBS_BUILD_CLI "Build the tsobs program" ${PROJECT_IS_TOP_LEVEL})
+option(TSOBS_BUILD_TESTS "Build the Catch2 test suite (needs TSOBS_BUILD_CLI)" ${PROJECT_IS_TOP_LEVEL})
+option(TSOBS_BUILD_BENCHMARKS "Build the solve-time benchmark (needs TSOBS_BUILD_CLI)" ${PROJECT_IS_TOP_LEVEL})
+option(TSOBS_INSTALL "Generate the install rules and the CMake package (tsobsConfig.cmake)" ${PROJECT_IS_TOP_LEVEL})
 option(TSOBS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TSOBS_NATIVE_ARCH "Compile for the CPU of the build machine (-march=native); OFF: a portable x86-64 binary" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)  # CMAKE_INSTALL_INCLUDEDIR in the targets' install interface
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
-find_package(CLI11 REQUIRED)
+if(TSOBS_BUILD_CLI)
+  find_package(CLI11 REQUIRED)
+endif()
+find_package(Threads REQUIRED)      # the barrier's worker threads (synth/src/barrier/parallel.hpp)
 find_package(Ipopt REQUIRED)        # cmake/FindIpopt.cmake (pkg-config only in Debian's 3.11)
 find_package(SuiteSparse REQUIRED)  # cmake/FindSuiteSparse.cmake (CHOLMOD)
 find_package(GiNaC REQUIRED)        # cmake/FindGiNaC.cmake: plant-file expressions (docs/design.md §11)
@@ -26,8 +36,10 @@ find_package(MPFI REQUIRED)         # cmake/FindMPFI.cmake: outward-rounded inte
 
 # -march=native lets Eigen's dense kernels use the build machine's vector units (AVX2/FMA,
 # AVX-512): the barrier backend's FJRM solve takes about 20 % less time (measured on the benchmark
-# machine, docs/design.md §8). It applies to every target alike: Eigen objects compiled with different
-# vector widths must not meet in one program (their alignment differs). -ffp-contract=off keeps
+# machine, docs/design.md §8). Both options are directory-scoped: under add_subdirectory they reach
+# tsobs's own targets, never the parent's. Code compiled without them (a consumer's) can still
+# share Eigen objects with the libraries because the alignment Eigen uses is fixed for everyone by
+# the tsobs::eigen_abi target below, not by the vector width (docs/design.md §9). -ffp-contract=off keeps
 # our own scalar expressions rounded operation by operation, the model verify/'s rounding-error
 # bounds are stated in (GCC would otherwise fuse a*b + c in C++ code; Eigen's explicit FMA
 # kernels round once where the bounds allow two, so they stay valid).
@@ -60,13 +72,40 @@ if(TSOBS_SANITIZE)
   target_link_options(tsobs_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
+# The Eigen ABI of tsobs (docs/design.md §9). By default Eigen derives its alignment from the
+# vector unit it compiles for: with AVX-512 (this -march=native) heap blocks are 64-byte aligned
+# by its own aligned malloc and fixed-size objects 64-byte aligned; for generic x86-64 heap blocks
+# come straight from malloc (16 bytes) and fixed-size objects are 16-byte aligned. A matrix
+# allocated on one side and freed or resized on the other then corrupts the heap ("double free
+# or corruption"). Fixing both numbers for every translation unit that sees a tsobs header makes
+# the layout independent of the flags: 64 for heap blocks (the widest x86-64 vector, so every
+# build uses the same aligned malloc) and 16 for fixed-size objects (the generic default; tsobs
+# uses dynamic sizes only). PUBLIC through tsobs::model, so a consumer gets them with any tsobs
+# target; tsobs/model/eigen_abi.hpp refuses to compile with any other values.
+add_library(tsobs_eigen_abi INTERFACE)
+add_library(tsobs::eigen_abi ALIAS tsobs_eigen_abi)
+set_target_properties(tsobs_eigen_abi PROPERTIES EXPORT_NAME eigen_abi)
+target_link_libraries(tsobs_eigen_abi INTERFACE Eigen3::Eigen)
+set(TSOBS_EIGEN_MAX_ALIGN_BYTES 64)
+set(TSOBS_EIGEN_MAX_STATIC_ALIGN_BYTES 16)
+target_compile_definitions(tsobs_eigen_abi INTERFACE EIGEN_MAX_ALIGN_BYTES=${TSOBS_EIGEN_MAX_ALIGN_BYTES}
+                                                     EIGEN_MAX_STATIC_ALIGN_BYTES=${TSOBS_EIGEN_MAX_STATIC_ALIGN_BYTES})
+
 add_subdirectory(model)
 add_subdirectory(synth)
 add_subdirectory(verify)
 add_subdirectory(codegen)
 add_subdirectory(pipeline)
-add_subdirectory(cli)
+if(TSOBS_BUILD_CLI)
+  add_subdirectory(cli)
+endif()
+if(TSOBS_INSTALL)
+  include(cmake/install.cmake)
+endif()
 
+if((TSOBS_BUILD_TESTS OR TSOBS_BUILD_BENCHMARKS) AND NOT TSOBS_BUILD_CLI)
+  message(FATAL_ERROR "TSOBS_BUILD_TESTS and TSOBS_BUILD_BENCHMARKS need TSOBS_BUILD_CLI=ON (they run the tsobs program)")
+endif()
 if(TSOBS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

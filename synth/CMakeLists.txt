@@ -1,8 +1,10 @@
 file(GLOB TSOBS_SYNTH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/barrier/*.cpp)
 add_library(tsobs_synth ${TSOBS_SYNTH_SOURCES})
 add_library(tsobs::synth ALIAS tsobs_synth)
-target_include_directories(tsobs_synth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(tsobs_synth PUBLIC tsobs::model PRIVATE Ipopt::Ipopt NLopt::nlopt SuiteSparse::CHOLMOD tsobs_warnings)
+set_target_properties(tsobs_synth PROPERTIES EXPORT_NAME synth)  # tsobs::synth when installed too
+target_include_directories(tsobs_synth PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(tsobs_synth PUBLIC tsobs::model PRIVATE Ipopt::Ipopt NLopt::nlopt SuiteSparse::CHOLMOD Threads::Threads
+                                                   $<BUILD_INTERFACE:tsobs_warnings>)
 
 # The runner of the reference SDP solvers (SDPA, CSDP, DSDP) on exported problems: for the tests
 # and the benchmark, not part of the public API (its header is outside include/).

@@ -13,7 +13,7 @@ set(_fuzz_flags -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit
 file(GLOB _model_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/model/src/*.cpp)
 add_library(tsobs_model_fuzz STATIC ${_model_sources})
 target_include_directories(tsobs_model_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/model/include ${PROJECT_SOURCE_DIR}/model/src)
-target_link_libraries(tsobs_model_fuzz PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GiNaC::GiNaC MPFI::MPFI PRIVATE tsobs_warnings)
+target_link_libraries(tsobs_model_fuzz PUBLIC tsobs::eigen_abi nlohmann_json::nlohmann_json GiNaC::GiNaC MPFI::MPFI PRIVATE tsobs_warnings)
 target_compile_definitions(tsobs_model_fuzz PUBLIC TSOBS_VERSION="${PROJECT_VERSION}")
 target_compile_options(tsobs_model_fuzz PRIVATE ${_fuzz_flags} -fsanitize=fuzzer-no-link)
 

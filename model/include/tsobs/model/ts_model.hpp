@@ -9,6 +9,7 @@
 // Jacobian vertices). Nothing in it caches solver state.
 
 #include "tsobs/model/c_code.hpp"
+#include "tsobs/model/eigen_abi.hpp"
 
 #include <Eigen/Dense>
 

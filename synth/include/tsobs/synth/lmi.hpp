@@ -9,6 +9,8 @@
 // Blocks store only lower-triangle entries (row >= col). Never a strict inequality: ε > 0 is
 // the explicit margin, and a "maximise the margin" problem carries t as a variable (−t I term).
 
+#include "tsobs/model/eigen_abi.hpp"
+
 #include <Eigen/Dense>
 
 #include <limits>
