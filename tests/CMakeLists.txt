@@ -35,3 +35,21 @@ option(TSOBS_BUILD_FUZZERS "Build the libFuzzer targets of the file readers (nee
 if(TSOBS_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
+
+# The CMake package (README "Using tsobs from CMake", docs/design.md §9): a consumer project
+# built with its own flags (no -march=native) against an install into a temporary prefix, and
+# against the source tree with add_subdirectory. Label "package"; each builds with -j2, hence
+# PROCESSORS 2. The subdirectory test compiles model, synth, verify and pipeline again. Not in a
+# sanitizer build (TSOBS_SANITIZE): its installed libraries would need the sanitizer runtime in
+# the consumer, and the release build already runs both tests.
+if(NOT TSOBS_SANITIZE)
+  set(_package_args ${PROJECT_SOURCE_DIR} ${CMAKE_GENERATOR} ${CMAKE_CXX_COMPILER} "${CMAKE_CXX_COMPILER_LAUNCHER}")
+  if(TSOBS_INSTALL)
+    add_test(NAME package.install
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/install_consumer.sh ${PROJECT_BINARY_DIR} ${_package_args})
+    set_tests_properties(package.install PROPERTIES LABELS package TIMEOUT 1800 PROCESSORS 2)
+  endif()
+  add_test(NAME package.subdirectory
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/subdirectory_consumer.sh ${_package_args})
+  set_tests_properties(package.subdirectory PROPERTIES LABELS package TIMEOUT 3600 PROCESSORS 2)
+endif()
