@@ -1,7 +1,7 @@
 # Shared helpers of the package tests (sourced). Arguments of every test:
 #   SRC GENERATOR CXX [LAUNCHER]   (the source tree, CMake generator, C++ compiler, compiler launcher)
 # The consumer project is tests/package/consumer; it is configured with this project's compiler
-# and generator and WITHOUT -march=native (CMAKE_CXX_FLAGS is set to -O2 explicitly, so no
+# and generator and WITHOUT -march=native (each test sets CMAKE_CXX_FLAGS explicitly, so no
 # environment CXXFLAGS can add it), while the tsobs libraries are compiled with it
 # (TSOBS_NATIVE_ARCH, the default): the mixed build of issue 19 item 5.
 SRC=$1
@@ -51,7 +51,7 @@ compile_flags() {
 
 # run_consumer NAME BINARY: runs the consumer on MODEL; it must exit 0 and say so.
 run_consumer() {
-  local name=$1 bin=$2 out
+  local name=$1 bin=$2
   step "$name: run on $(basename "$MODEL")" "$TMP/$name.run.log" "$bin" "$MODEL" || return
   cat "$TMP/$name.run.log"
   check "$name: verified and proved" grep -q '^consumer: verified and proved$' "$TMP/$name.run.log"
