@@ -12,7 +12,12 @@
 source "$(dirname "$0")/lib.bash" "$@"
 dir=$TMP/consumer-subdirectory
 
+# A Debug consumer (-O0, assertions on), the usual "own flags" of a project under development:
+# tsobs's libraries are compiled in it too, and at -O0 that costs CI about half of what a Release
+# build of them does (this test compiles four libraries from scratch; the install test reuses
+# the suite's own build).
 step "configure" "$TMP/configure.log" cmake -S "$CONSUMER_SRC" -B "$dir" "${CMAKE_COMMON[@]}" -DCMAKE_CXX_FLAGS= \
+  -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-O0 \
   -DTSOBS_CONSUMER_ROUTE=subdirectory -DTSOBS_SOURCE_DIR="$SRC" || { finish; exit; }
 
 # 1. The flags.
