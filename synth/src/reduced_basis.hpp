@@ -65,8 +65,10 @@ inline CSplit split_c(const Mat& C) {
 inline Mat blkdiag_identity(const Mat& top, int size) {
   const int n = static_cast<int>(top.rows());
   Mat N = Mat::Zero(size, top.cols() + (size - n));
-  N.topLeftCorner(n, top.cols()) = top;
-  N.bottomRightCorner(size - n, size - n).setIdentity();
+  // Empty blocks are skipped: Eigen forms a block's address as data + offset, and data is null
+  // for an empty matrix (clang's UBSan reports the offset).
+  if (n > 0 && top.cols() > 0) N.topLeftCorner(n, top.cols()) = top;
+  if (size > n) N.bottomRightCorner(size - n, size - n).setIdentity();
   return N;
 }
 
