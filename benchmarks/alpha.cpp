@@ -99,44 +99,18 @@ struct AlphaRow {
   bool is_fjrm() const { return family != "synthetic"; }
 };
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 std::string join(const std::vector<std::string>& v, const char* sep = ",") {
   std::string s;
   for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
   return s;
 }
 
-double jnum(const nlohmann::json& j, const char* key) {
-  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : kNaN;
-}
-std::string jstr(const nlohmann::json& j, const char* key) {
-  return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
-}
 std::string g(double v, int digits = 4) { return std::isfinite(v) ? fmt(v, digits) : ""; }
 std::string secs(double v) {
   if (!std::isfinite(v)) return "";
   return v < 0.01 ? fmt(v, 2) : v < 100 ? fmt(v, 3) : fmt_fixed(v, 0);
 }
 std::string sci(double v) { return std::isfinite(v) ? fmt_sci(v, 1) : ""; }
-std::string csv_field(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  if (s.find_first_of(",\"") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
-
-bool is_time_limit(const std::string& status) { return status == "time_limit" || status == "killed"; }
-
 /// Medians of the repeats; the representative run is the one with the median end-to-end time.
 void summarise(SolverRecord& rec) {
   if (rec.runs.empty()) return;
@@ -262,14 +236,8 @@ nlohmann::json row_to_json(const AlphaRow& row) {
   nlohmann::json j = {{"family", row.family},   {"sensors", row.sensors},   {"condition", row.condition},
                       {"rules", row.rules},     {"premises", row.premises}, {"bound_p", row.bound_p},
                       {"bound_w", row.bound_w}, {"seed", row.seed},         {"session", row.session},
-                      {"other_cores", row.other_cores}, {"solvers", nlohmann::json::array()}};
-  for (const auto& s : row.solvers) {
-    nlohmann::json js = {{"solver", s.solver}, {"reference", s.reference}, {"skipped", s.skipped},
-                         {"skip_reason", s.skip_reason}, {"runs", nlohmann::json::array()}};
-    for (const auto& r : s.runs)
-      js["runs"].push_back({{"result", r.result}, {"max_rss_mb", r.max_rss_mb}, {"cpu_s", r.cpu_s}, {"wall_s", r.wall_s}});
-    j["solvers"].push_back(js);
-  }
+                      {"other_cores", row.other_cores}};
+  j["solvers"] = solvers_to_json(row.solvers);
   return j;
 }
 
@@ -285,22 +253,7 @@ AlphaRow row_from_json(const nlohmann::json& j) {
   row.seed = j.at("seed").get<std::uint64_t>();
   row.session = j.at("session").get<std::string>();
   row.other_cores = j.value("other_cores", -1.0);
-  for (const auto& js : j.at("solvers")) {
-    SolverRecord s;
-    s.solver = js.at("solver").get<std::string>();
-    s.reference = js.at("reference").get<bool>();
-    s.skipped = js.at("skipped").get<bool>();
-    s.skip_reason = js.at("skip_reason").get<std::string>();
-    for (const auto& jr : js.at("runs")) {
-      ChildOutcome o;
-      o.result = jr.at("result");
-      o.max_rss_mb = jr.at("max_rss_mb").get<double>();
-      o.cpu_s = jr.at("cpu_s").get<double>();
-      o.wall_s = jr.at("wall_s").get<double>();
-      s.runs.push_back(std::move(o));
-    }
-    row.solvers.push_back(std::move(s));
-  }
+  row.solvers = solvers_from_json(j.at("solvers"));
   return row;
 }
 

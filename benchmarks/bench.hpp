@@ -71,6 +71,20 @@ struct SolverRecord {
   bool counts = false;
 };
 
+/// The helpers every driver and writer shares (records.cpp).
+/// A comma-separated list, empty items dropped.
+std::vector<std::string> split_list(const std::string& s);
+/// A CSV field: line breaks made spaces, quoted (RFC 4180) when it holds a comma or a quote.
+std::string csv_field(std::string s);
+/// j[key] as a number (NaN when absent or not a number) / as a string (empty when not one).
+double jnum(const nlohmann::json& j, const char* key);
+std::string jstr(const nlohmann::json& j, const char* key);
+/// A child's status when the run was stopped by its time limit.
+bool is_time_limit(const std::string& status);
+/// The solvers of a row on disk (--resume): name, kind, skip, and every repeat's child outcome.
+nlohmann::json solvers_to_json(const std::vector<SolverRecord>& solvers);
+std::vector<SolverRecord> solvers_from_json(const nlohmann::json& j);
+
 struct Row {
   std::string family;  ///< fjrm-z2 | fjrm-paper16 | synthetic | synthetic-free (--free-gains)
   int rules = 0;

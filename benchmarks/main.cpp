@@ -42,23 +42,10 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 std::string fmt_s(double s) {
   char buf[32];
   std::snprintf(buf, sizeof buf, s < 10 ? "%.3g s" : "%.0f s", s);
   return buf;
-}
-
-bool is_time_limit(const std::string& status) {
-  return status == "time_limit" || status == "killed";
 }
 
 /// Fills the medians and the representative run of a record from its runs.
@@ -156,15 +143,8 @@ nlohmann::json row_to_json(const Row& row) {
   nlohmann::json j = {{"family", row.family},   {"rules", row.rules},     {"premises", row.premises},
                       {"bound_p", row.bound_p}, {"bound_w", row.bound_w}, {"seed", row.seed},
                       {"baseline_rss_mb", row.baseline_rss_mb}, {"pass_time_s", row.pass_time_s},
-                      {"session", row.session}, {"other_cores", row.other_cores},
-                      {"solvers", nlohmann::json::array()}};
-  for (const auto& s : row.solvers) {
-    nlohmann::json js = {{"solver", s.solver}, {"reference", s.reference}, {"skipped", s.skipped},
-                         {"skip_reason", s.skip_reason}, {"runs", nlohmann::json::array()}};
-    for (const auto& r : s.runs)
-      js["runs"].push_back({{"result", r.result}, {"max_rss_mb", r.max_rss_mb}, {"cpu_s", r.cpu_s}, {"wall_s", r.wall_s}});
-    j["solvers"].push_back(js);
-  }
+                      {"session", row.session}, {"other_cores", row.other_cores}};
+  j["solvers"] = solvers_to_json(row.solvers);
   return j;
 }
 
@@ -180,22 +160,7 @@ Row row_from_json(const nlohmann::json& j) {
   row.pass_time_s = j.at("pass_time_s").get<double>();
   row.session = j.at("session").get<std::string>();
   row.other_cores = j.value("other_cores", -1.0);  // absent in rows of older runs
-  for (const auto& js : j.at("solvers")) {
-    SolverRecord s;
-    s.solver = js.at("solver").get<std::string>();
-    s.reference = js.at("reference").get<bool>();
-    s.skipped = js.at("skipped").get<bool>();
-    s.skip_reason = js.at("skip_reason").get<std::string>();
-    for (const auto& jr : js.at("runs")) {
-      ChildOutcome o;
-      o.result = jr.at("result");
-      o.max_rss_mb = jr.at("max_rss_mb").get<double>();
-      o.cpu_s = jr.at("cpu_s").get<double>();
-      o.wall_s = jr.at("wall_s").get<double>();
-      s.runs.push_back(std::move(o));
-    }
-    row.solvers.push_back(std::move(s));
-  }
+  row.solvers = solvers_from_json(j.at("solvers"));
   return row;
 }
 

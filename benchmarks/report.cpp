@@ -51,24 +51,9 @@ std::string secs(double v) {
 }
 std::string sci(double v) { return std::isfinite(v) ? fmt_sci(v, 1) : ""; }
 
-double jnum(const nlohmann::json& j, const char* key) {
-  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : kNaN;
-}
-std::string jstr(const nlohmann::json& j, const char* key) {
-  return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
-}
 double med(const SolverRecord& s, const char* key) {
   auto it = s.med.find(key);
   return it == s.med.end() ? kNaN : it->second;
-}
-
-std::string csv_field(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  if (s.find_first_of(",\"") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
 }
 
 /// Least-squares slope of log t against log r, with the number of points used and the
