@@ -9,6 +9,13 @@ target_link_libraries(tsobs_catch_main PUBLIC Catch2::Catch2)
 # against 57 s at -O3, and the test sources are a third of the build; the tests' run time is the
 # libraries' (ctest took the same time within noise).
 set(_tsobs_test_opt $<$<CONFIG:Release>:-O1>)
+# At -O1 GCC 12 reports the self-initialised `__m512d __Y = __Y;` of its own avx512fintrin.h as
+# -Wuninitialized wherever Eigen inlines it (GCC bug 105593, fixed in GCC 13; at -O3 it is the
+# -Wmaybe-uninitialized the top level already turns off). The sanitizer stage's clang build still
+# checks the tests for uninitialised reads.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13 AND TSOBS_NATIVE_ARCH)
+  list(APPEND _tsobs_test_opt $<$<CONFIG:Release>:-Wno-uninitialized>)
+endif()
 target_compile_options(tsobs_catch_main PRIVATE ${_tsobs_test_opt})
 
 foreach(area model synth verify pipeline codegen)
