@@ -15,6 +15,7 @@ trap 'rm -rf "$TMP"' EXIT
 CONSUMER_SRC=$SRC/tests/package/consumer
 # The model the consumer designs: the FJRM in twist coordinates, dmvt, max-alpha (README).
 MODEL=$SRC/examples/fjrm-twist.json
+GAINS=$SRC/examples/fjrm-twist.gains.json  # its committed design (the regression tests' gains file)
 JOBS=2
 CMAKE_COMMON=(-G "$GENERATOR" -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_BUILD_TYPE=Release -DCMAKE_EXPORT_COMPILE_COMMANDS=ON)
 if [ -n "$LAUNCHER" ]; then CMAKE_COMMON+=(-DCMAKE_CXX_COMPILER_LAUNCHER="$LAUNCHER"); fi
@@ -49,10 +50,12 @@ compile_flags() {
   jq -r --arg pat "$2" '[.[] | select(.file | test($pat))][0].command // ""' "$1/compile_commands.json"
 }
 
-# run_consumer NAME BINARY: runs the consumer on MODEL; it must exit 0 and say so.
+# run_consumer NAME BINARY [ARG...]: runs the consumer on MODEL (and ARGs); it must exit 0 and
+# say so.
 run_consumer() {
   local name=$1 bin=$2
-  step "$name: run on $(basename "$MODEL")" "$TMP/$name.run.log" "$bin" "$MODEL" || return
+  shift 2
+  step "$name: run on $(basename "$MODEL")" "$TMP/$name.run.log" "$bin" "$MODEL" "$@" || return
   cat "$TMP/$name.run.log"
   check "$name: verified and proved" grep -q '^consumer: verified and proved$' "$TMP/$name.run.log"
 }
