@@ -853,13 +853,16 @@ TEST_CASE("barrier: the iterates do not depend on the thread count", "[unit][bar
   // over blocks are taken in block order, so every bit of the result must agree — tolerance 0.
   // 67 rules: the chunks of 8·threads blocks do not divide it, so the last chunk is partial; both
   // algorithms, and a start through phase 1 (the zero start) as well as the default start.
+  // One and three threads (chunks of 8 and 24 blocks: both partial at the end, and 3 does not
+  // divide the block count); two threads added nothing but a third of the time (224 s of the
+  // sanitizer stage for the three counts).
   const tsobs::TSModel m = random_ts_model(67, 7);
   const DesignSettings ds = lipschitz_max_beta_settings(DesignSettings{}.bound_w);
   const Formulation f = build_formulation(m, ds);
   for (const std::string algorithm : {"primal-dual", "primal"}) {
     for (bool default_x0 : {true, false}) {
       SolveResult first;
-      for (int threads : {1, 2, 3}) {
+      for (int threads : {1, 3}) {
         SolverSettings s;
         set_algorithm(s, "barrier", algorithm);
         s.barrier.threads = threads;
