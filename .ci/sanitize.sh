@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Builds tsobs with AddressSanitizer + UndefinedBehaviorSanitizer (clang, in
 # ${TSOBS_ASAN_BUILD_DIR:-build-asan}, shared with .ci/fuzz.sh) and runs the whole ctest suite
-# under them: unit tests, the problem set against every backend, the regressions and the bad-input corpus through the
-# instrumented tsobs binary. Any sanitizer report fails the run: UBSan is built with
+# under them: unit tests, the problem set against every backend, the regressions and the
+# bad-input corpus through the instrumented tsobs binary. Any sanitizer report fails the run: UBSan is built with
 # -fno-sanitize-recover (the first report aborts), ASan aborts on its first error, and
 # LeakSanitizer makes the process exit non-zero on a leak.
 # The benchmark is not built (it is not part of the test suite).
