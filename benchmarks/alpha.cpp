@@ -105,12 +105,6 @@ std::string join(const std::vector<std::string>& v, const char* sep = ",") {
   return s;
 }
 
-std::string g(double v, int digits = 4) { return std::isfinite(v) ? fmt(v, digits) : ""; }
-std::string secs(double v) {
-  if (!std::isfinite(v)) return "";
-  return v < 0.01 ? fmt(v, 2) : v < 100 ? fmt(v, 3) : fmt_fixed(v, 0);
-}
-std::string sci(double v) { return std::isfinite(v) ? fmt_sci(v, 1) : ""; }
 /// Medians of the repeats; the representative run is the one with the median end-to-end time.
 void summarise(SolverRecord& rec) {
   if (rec.runs.empty()) return;

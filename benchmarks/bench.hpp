@@ -79,6 +79,11 @@ std::string csv_field(std::string s);
 /// j[key] as a number (NaN when absent or not a number) / as a string (empty when not one).
 double jnum(const nlohmann::json& j, const char* key);
 std::string jstr(const nlohmann::json& j, const char* key);
+/// Report cells, empty where a value is missing (NaN or infinite): g, `digits` significant
+/// digits; secs, a time in seconds; sci, one digit in scientific notation.
+std::string g(double v, int digits = 4);
+std::string secs(double v);
+std::string sci(double v);
 /// A child's status when the run was stopped by its time limit.
 bool is_time_limit(const std::string& status);
 /// The solvers of a row on disk (--resume): name, kind, skip, and every repeat's child outcome.

@@ -1,6 +1,9 @@
 // Helpers shared by the benchmark's drivers (main.cpp, alpha.cpp) and writers (report.cpp).
 #include "bench.hpp"
 
+#include "tsobs/model/format.hpp"
+
+#include <cmath>
 #include <limits>
 #include <sstream>
 #include <utility>
@@ -32,6 +35,13 @@ double jnum(const nlohmann::json& j, const char* key) {
 std::string jstr(const nlohmann::json& j, const char* key) {
   return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
 }
+
+std::string g(double v, int digits) { return std::isfinite(v) ? fmt(v, digits) : ""; }
+std::string secs(double v) {
+  if (!std::isfinite(v)) return "";
+  return v < 0.01 ? fmt(v, 2) : v < 100 ? fmt(v, 3) : fmt_fixed(v, 0);
+}
+std::string sci(double v) { return std::isfinite(v) ? fmt_sci(v, 1) : ""; }
 
 bool is_time_limit(const std::string& status) { return status == "time_limit" || status == "killed"; }
 

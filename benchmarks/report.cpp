@@ -43,13 +43,6 @@ std::string run_command(const std::string& cmd) {
   return out;
 }
 
-// The report's cells: empty where a value is missing (NaN or infinite).
-std::string g(double v, int digits = 4) { return std::isfinite(v) ? fmt(v, digits) : ""; }
-std::string secs(double v) {
-  if (!std::isfinite(v)) return "";
-  return v < 0.01 ? fmt(v, 2) : v < 100 ? fmt(v, 3) : fmt_fixed(v, 0);
-}
-std::string sci(double v) { return std::isfinite(v) ? fmt_sci(v, 1) : ""; }
 
 double med(const SolverRecord& s, const char* key) {
   auto it = s.med.find(key);
