@@ -68,7 +68,15 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   endif()
 endif()
 if(TSOBS_SANITIZE)
-  target_compile_options(tsobs_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # The product's code (libraries, CLI, fuzz targets) is instrumented with AddressSanitizer and
+  # UBSan; the test harness (the targets with TSOBS_TEST_HARNESS, tests/CMakeLists.txt) is not:
+  # instrumenting it is what made this build slow to compile (clang 14, test_conditions.cpp at
+  # -O1: 13 s plain, 18.5 s with ASan, 28–38 s with ASan + UBSan and -g1), and the errors the
+  # stage is for are the product's. Every executable links both runtimes, so the product's code
+  # is checked whichever program calls it.
+  set(_tsobs_harness $<BOOL:$<TARGET_PROPERTY:TSOBS_TEST_HARNESS>>)
+  target_compile_options(tsobs_warnings INTERFACE
+                         "$<$<NOT:${_tsobs_harness}>:-fsanitize=address$<COMMA>undefined;-fno-omit-frame-pointer;-fno-sanitize-recover=undefined>")
   target_link_options(tsobs_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 

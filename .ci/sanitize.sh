@@ -17,7 +17,7 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
 # CLN's one static allocation that is never freed (tests/lsan.supp), not listed at exit: the
 # tests read tsobs's --json output with stderr merged (2>&1), where the list would break it.
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0}
-# The build: .ci/configure-asan.sh (clang, -O1 -g1, assertions on, portable; why there).
+# The build: .ci/configure-asan.sh (clang, -O1, assertions on, portable; why there).
 TSOBS_ASAN_BUILD_DIR=$BUILD_DIR bash .ci/configure-asan.sh
 cmake --build "$BUILD_DIR" -j"$(nproc)"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" --timeout 1800
