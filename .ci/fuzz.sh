@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Fuzzes the model-file, gains-file and log readers with libFuzzer (clang, ASan + UBSan, assertions
-# on) for a bounded time each, and fails on any crash, leak, timeout, out-of-memory or sanitizer
-# report. The targets are built in the sanitizer stage's tree (${TSOBS_ASAN_BUILD_DIR:-build-asan},
+# on) for a bounded time, the three at once, and fails on any crash, leak, timeout, out-of-memory
+# or sanitizer report. The targets are built in the sanitizer stage's tree (${TSOBS_ASAN_BUILD_DIR:-build-asan},
 # .ci/configure-asan.sh), against its instrumented model library: after .ci/sanitize.sh only the
 # three fuzz targets are left to build.
-#   TSOBS_FUZZ_SECONDS   time per target (default 60)
+#   TSOBS_FUZZ_SECONDS   wall time of the three (default 60)
 # Findings are kept in $BUILD_DIR/fuzz-artifacts/<target>/: each one becomes a regression case
 # (tests/badinput/ + cases.tsv, or tests/model/test_fuzz_regressions.cpp).
 set -uo pipefail
@@ -21,7 +21,9 @@ export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$SRC/tests/lsan.supp}
 TSOBS_ASAN_BUILD_DIR=$BUILD_DIR bash .ci/configure-asan.sh || exit 1
 cmake --build "$BUILD_DIR" --target fuzz_model_file fuzz_gains_file fuzz_log_csv -j"${TSOBS_JOBS:-2}" || exit 1
 
-status=0
+# The three targets run at once (the machine's cores shared among them: on 2 cores each gets about
+# two thirds of one for the SECONDS_PER_TARGET of wall time), then each is judged on its own log.
+declare -A pid_of=()
 for t in model gains log; do
   name=fuzz_${t}_file
   [ "$t" = log ] && name=fuzz_log_csv
@@ -39,7 +41,17 @@ for t in model gains log; do
   # overflows at the ~8000 levels that -max_len allows, as it would at 100000 levels with 8 MB.
   (ulimit -s 1024 && exec "$exe" -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb=2048 -timeout=10 -max_len=16384 \
     -dict="$SRC/tests/fuzz/$t.dict" -artifact_prefix="$art" -print_final_stats=1 \
-    "$work" "${seeds[@]}") >"$log" 2>&1
+    "$work" "${seeds[@]}") >"$log" 2>&1 &
+  pid_of[$t]=$!
+done
+
+status=0
+for t in model gains log; do
+  name=fuzz_${t}_file
+  [ "$t" = log ] && name=fuzz_log_csv
+  art=$BUILD_DIR/fuzz-artifacts/$t/
+  log=$BUILD_DIR/fuzz-$t.log
+  wait "${pid_of[$t]}"
   rc=$?
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$')
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1)

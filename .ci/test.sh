@@ -6,7 +6,7 @@
 #      files, the bad-input corpus through the real binary;
 #   2. the same suite built by clang with AddressSanitizer + UndefinedBehaviorSanitizer
 #      (.ci/sanitize.sh, build-asan/);
-#   3. libFuzzer on the model-file, gains-file and log readers, about a minute each (.ci/fuzz.sh,
+#   3. libFuzzer on the model-file, gains-file and log readers, a minute, the three at once (.ci/fuzz.sh,
 #      in build-asan/ too; TSOBS_FUZZ_SECONDS changes the time).
 # Every stage runs even when an earlier one failed, so one CI run reports all failures.
 # After a change, `ctest --test-dir build` re-runs stage 1 alone in seconds.
