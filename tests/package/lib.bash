@@ -51,13 +51,14 @@ compile_flags() {
 }
 
 # run_consumer NAME BINARY [ARG...]: runs the consumer on MODEL (and ARGs); it must exit 0 and
-# say so.
+# print its success line (CONSUMER_OK, default: the pipeline consumer's).
 run_consumer() {
   local name=$1 bin=$2
   shift 2
+  local ok=${CONSUMER_OK:-consumer: verified and proved}
   step "$name: run on $(basename "$MODEL")" "$TMP/$name.run.log" "$bin" "$MODEL" "$@" || return
   cat "$TMP/$name.run.log"
-  check "$name: verified and proved" grep -q '^consumer: verified and proved$' "$TMP/$name.run.log"
+  check "$name: $ok" grep -qxF "$ok" "$TMP/$name.run.log"
 }
 
 finish() {

@@ -1,6 +1,6 @@
 # A program of a tsobs user (docs/design.md §9, README "Using tsobs from CMake"): it designs an
-# observer with the design pipeline (or, on the add_subdirectory route, re-proves a committed
-# gains file) and exits 0 only when verify proved it. Built by
+# observer with the design pipeline and exits 0 only when verify proved it (on the
+# add_subdirectory route: checks a committed gains file against its model). Built by
 # tests/package/*.sh in two ways, with this project's own flags (no -march=native):
 #   TSOBS_CONSUMER_ROUTE=package       find_package(tsobs REQUIRED) against an install prefix
 #   TSOBS_CONSUMER_ROUTE=subdirectory  add_subdirectory(TSOBS_SOURCE_DIR): tsobs built from source
@@ -22,13 +22,14 @@ else()
 endif()
 
 # Deliberately no C++ standard here: tsobs::model carries cxx_std_20 to whoever links it.
-# The package route designs with the pipeline (main.cpp); the subdirectory route, which compiles
-# what it links from source, re-proves a committed gains file with model and verify alone
-# (verify_main.cpp), so that its test builds two libraries instead of four.
+# The package route designs with the pipeline and has verify prove it (main.cpp); the
+# subdirectory route, which compiles what it links from source, checks a committed gains file
+# against its model with the model library alone (model_main.cpp), so that its test builds one
+# library instead of four.
 if(TSOBS_CONSUMER_ROUTE STREQUAL "package")
   add_executable(consumer main.cpp)
   target_link_libraries(consumer PRIVATE tsobs::pipeline)
 else()
-  add_executable(consumer verify_main.cpp)
-  target_link_libraries(consumer PRIVATE tsobs::verify)
+  add_executable(consumer model_main.cpp)
+  target_link_libraries(consumer PRIVATE tsobs::model)
 endif()
