@@ -6,6 +6,7 @@
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/verify/input_signal.hpp"
 #include "tsobs/verify/simulate.hpp"
+#include "linear_models.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -17,6 +18,7 @@
 
 using namespace tsobs;
 using namespace tsobs::verify;
+using namespace tsobs::test;
 using Catch::Matchers::Contains;
 using Catch::Matchers::WithinAbs;
 using Catch::Matchers::WithinRel;
@@ -25,47 +27,7 @@ namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-Mat M(int r, int c, std::initializer_list<double> v) {
-  Mat out(r, c);
-  auto it = v.begin();
-  for (int i = 0; i < r; ++i)
-    for (int j = 0; j < c; ++j) out(i, j) = *it++;
-  return out;
-}
-
-/// x' = Ax + Bu, y = Cx, one rule; inputs named as given.
-TSModel linear_model(const Mat& A, const Mat& B, const Mat& C, std::vector<std::string> inputs = {}) {
-  TSModel m;
-  m.name = "linear";
-  for (int i = 0; i < A.rows(); ++i) m.states.push_back("x" + std::to_string(i + 1));
-  if (inputs.empty())
-    for (int i = 0; i < B.cols(); ++i) inputs.push_back("u" + std::to_string(i + 1));
-  m.inputs = inputs;
-  for (int i = 0; i < C.rows(); ++i) m.outputs.push_back("y" + std::to_string(i + 1));
-  m.A = {A};
-  m.B = {B};
-  m.C = C;
-  m.validate();
-  return m;
-}
-
-GainsFile gains_for(const TSModel& m, const Mat& G, const Mat& P, double alpha) {
-  GainsFile g;
-  g.model_name = m.name;
-  g.model_fingerprint = model_fingerprint(m);
-  g.condition = "nominal";
-  g.objective = "feasible";
-  g.P = P;
-  g.G = {G};
-  g.alpha = alpha;
-  return g;
-}
-
-// A − GC has eigenvalues −1 and −5 (test_simulate.cpp).
-const Mat kA = M(2, 2, {0, 1, -2, -3});
-const Mat kB = M(2, 1, {0, 1});
-const Mat kC = M(1, 2, {1, 0});
-const Mat kG = M(2, 1, {3, -6});
+// kA, kB, kC, kG: the reference plant of linear_models.hpp (A − GC: eigenvalues −1, −5).
 
 /// P of (Acl + αI)ᵀP + P(Acl + αI) = −I: then He(P Acl) + 2αP = −I < 0, the certificate's
 /// V' <= −2αV for e' = Acl e, solved through the Kronecker form.
@@ -241,7 +203,7 @@ TEST_CASE("simulate: a held CSV input is exact per interval (x' = -x + u)", "[un
   s.rel_tol = 1e-11;
   s.abs_tol = 1e-13;
   s.input = input_from_log(m, parse_sample_log(text, "p.csv", m, ls), Interpolation::ZeroOrderHold, s.t_end);
-  const SimulationResult r = simulate(m, gains_for(m, M(1, 1, {1.0}), Mat::Identity(1, 1), 0.0), s);
+  const SimulationResult r = simulate(m, nominal_gains(m, {M(1, 1, {1.0})}, Mat::Identity(1, 1), 0.0), s);
   INFO(r.message);
   REQUIRE(r.finite);
   double x = 0.0;
@@ -260,7 +222,7 @@ TEST_CASE("simulate: a held CSV input is exact per interval (x' = -x + u)", "[un
 
 TEST_CASE("simulate: noise of 0 is the noiseless run bit for bit; seeded noise is reproducible", "[unit][simulate][noise]") {
   const TSModel m = linear_model(kA, kB, kC);
-  const GainsFile g = gains_for(m, kG, Mat::Identity(2, 2), 0.0);
+  const GainsFile g = nominal_gains(m, {kG}, Mat::Identity(2, 2), 0.0);
   for (const double T : {0.0, 0.01}) {
     DYNAMIC_SECTION("sample_time " << T) {
       SimulationSettings s;
@@ -312,7 +274,7 @@ TEST_CASE("simulate: with noise the error settles in the certificate's ball", "[
   const double alpha = 0.5;  // below −max Re eig(A − GC) = 1
   const Mat P = lyapunov_P(kA - kG * kC, alpha);
   REQUIRE(Eigen::SelfAdjointEigenSolver<Mat>(P).eigenvalues().minCoeff() > 0.0);
-  const GainsFile g = gains_for(m, kG, P, alpha);
+  const GainsFile g = nominal_gains(m, {kG}, P, alpha);
   SimulationSettings s;
   s.t_end = 20.0;
   s.noise_sigma = Vec::Constant(1, 0.02);
@@ -334,7 +296,7 @@ TEST_CASE("simulate: with noise the error settles in the certificate's ball", "[
   CHECK(r.noise_max > 0.02);
   CHECK(r.noise_max < 0.02 * 6.0);
   // Without decay rate there is no ball; the discrete observer reports the defect instead.
-  CHECK(std::isnan(simulate(m, gains_for(m, kG, P, 0.0), s).noise_ball));
+  CHECK(std::isnan(simulate(m, nominal_gains(m, {kG}, P, 0.0), s).noise_ball));
   s.noise_dt = 0.0;
   s.sample_time = 0.01;
   const SimulationResult d = simulate(m, g, s);
@@ -359,7 +321,7 @@ TEST_CASE("simulate: the estimate's own exit from the domain is reported", "[uni
   s.t_end = 5.0;
   s.input = input_from_expressions(m, {"0"});
   s.error0 = (Vec(2) << 0.0, 1.5).finished();  // x̂(0) = (0, −1.5): outside, the plant at rest inside
-  const SimulationResult r = simulate(m, gains_for(m, kG, Mat::Identity(2, 2), 0.0), s);
+  const SimulationResult r = simulate(m, nominal_gains(m, {kG}, Mat::Identity(2, 2), 0.0), s);
   REQUIRE(r.finite);
   CHECK(r.first_exit_time == -1.0);
   CHECK(r.time_in_domain == 1.0);
@@ -374,6 +336,6 @@ TEST_CASE("simulate: an input that is not finite at a sample is refused before t
   SimulationSettings s;
   s.t_end = 2.0;
   s.input = input_from_expressions(m, {"sqrt(t - 1)"});  // NaN for t < 1
-  REQUIRE_THROWS_WITH(simulate(m, gains_for(m, kG, Mat::Identity(2, 2), 0.0), s),
+  REQUIRE_THROWS_WITH(simulate(m, nominal_gains(m, {kG}, Mat::Identity(2, 2), 0.0), s),
                       Contains("input u1: not finite at t = 0 s"));
 }

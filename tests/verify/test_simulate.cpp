@@ -5,6 +5,7 @@
 #include "tsobs/model/fjrm.hpp"
 #include "tsobs/model/model_file.hpp"
 #include "tsobs/verify/simulate.hpp"
+#include "linear_models.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -20,52 +21,14 @@
 
 using namespace tsobs;
 using namespace tsobs::verify;
+using namespace tsobs::test;
 using Catch::Matchers::Contains;
 using Catch::Matchers::WithinAbs;
 using Catch::Matchers::WithinRel;
 
 namespace {
 
-/// A one-rule (linear) model: x' = A x + B u, y = C x.
-TSModel linear_model(const Mat& A, const Mat& B, const Mat& C) {
-  TSModel m;
-  m.name = "linear";
-  for (int i = 0; i < A.rows(); ++i) m.states.push_back("x" + std::to_string(i + 1));
-  for (int i = 0; i < B.cols(); ++i) m.inputs.push_back("u" + std::to_string(i + 1));
-  for (int i = 0; i < C.rows(); ++i) m.outputs.push_back("y" + std::to_string(i + 1));
-  m.A = {A};
-  m.B = {B};
-  m.C = C;
-  m.validate();
-  return m;
-}
-
-GainsFile gains_for(const TSModel& m, const std::vector<Mat>& G, double alpha = 0.0) {
-  GainsFile g;
-  g.model_name = m.name;
-  g.model_fingerprint = model_fingerprint(m);
-  g.condition = "nominal";
-  g.objective = "feasible";
-  g.P = Mat::Identity(m.n(), m.n());
-  g.G = G;
-  g.alpha = alpha;
-  return g;
-}
-
-Mat M(int r, int c, std::initializer_list<double> v) {
-  Mat out(r, c);
-  auto it = v.begin();
-  for (int i = 0; i < r; ++i)
-    for (int j = 0; j < c; ++j) out(i, j) = *it++;
-  return out;
-}
-
-// A = [0 1; -2 -3], C = [1 0], G = (3, -6): A − GC = [-3 1; 4 -3]... see the test for the
-// eigenvalues: s² + (3 + g1)s + (3 g1 + 2 + g2) = (s + 1)(s + 5).
-const Mat kA = M(2, 2, {0, 1, -2, -3});
-const Mat kB = M(2, 1, {0, 1});
-const Mat kC = M(1, 2, {1, 0});
-const Mat kG = M(2, 1, {3, -6});
+// kA, kB, kC, kG: the reference plant of linear_models.hpp (A − GC: eigenvalues −1, −5).
 
 std::filesystem::path output_dir() {
   if (const char* d = std::getenv("TSOBS_TEST_OUTPUT")) {
@@ -154,7 +117,7 @@ TEST_CASE("simulate: linear observer error decays at the rate of A - GC", "[unit
   s.rel_tol = 1e-11;
   s.abs_tol = 1e-13;
   s.error0 = (Vec(2) << 0.3, -0.2).finished();
-  const SimulationResult r = simulate(m, gains_for(m, {kG}), s);
+  const SimulationResult r = simulate(m, nominal_gains(m, {kG}), s);
   INFO(r.message);
   REQUIRE(r.finite);
   REQUIRE(r.t.size() == 1501);
@@ -186,7 +149,7 @@ TEST_CASE("simulate: default initial error is 0.1 per state and x^(0) = x(0) - e
   SimulationSettings s;
   s.t_end = 1.0;
   s.x0 = (Vec(2) << 1.0, 2.0).finished();
-  const SimulationResult r = simulate(m, gains_for(m, {kG}), s);
+  const SimulationResult r = simulate(m, nominal_gains(m, {kG}), s);
   REQUIRE(r.finite);
   CHECK(r.x[0] == s.x0);
   // x − (x − 0.1) is 0.1 up to one rounding of x − 0.1 (|x| <= 2: 2 ulps of 2).
@@ -217,7 +180,7 @@ TEST_CASE("simulate: domain exit is reported", "[unit][simulate]") {
   SimulationSettings s;
   s.t_end = 2.0;
   s.input.u = [](double) { return Vec::Ones(1); };
-  const SimulationResult r = simulate(m, gains_for(m, {M(1, 1, {1})}), s);
+  const SimulationResult r = simulate(m, nominal_gains(m, {M(1, 1, {1})}), s);
   INFO(r.message);
   REQUIRE(r.finite);
   CHECK(r.first_exit_time >= std::log(2.0));
@@ -232,7 +195,7 @@ TEST_CASE("simulate: blow-up stops the run", "[unit][simulate]") {
   SimulationSettings s;
   s.t_end = 10.0;
   s.x0 = Vec::Ones(1);
-  const SimulationResult r = simulate(m, gains_for(m, {M(1, 1, {0})}), s);
+  const SimulationResult r = simulate(m, nominal_gains(m, {M(1, 1, {0})}), s);
   CHECK_FALSE(r.finite);
   REQUIRE_FALSE(r.t.empty());
   // e^{5t} passes 1e12 at t = ln(1e12)/5 ≈ 5.53.
@@ -243,7 +206,7 @@ TEST_CASE("simulate: blow-up stops the run", "[unit][simulate]") {
 
 TEST_CASE("simulate: bad input", "[unit][simulate][badinput]") {
   const TSModel m = linear_model(kA, kB, kC);
-  const GainsFile g = gains_for(m, {kG});
+  const GainsFile g = nominal_gains(m, {kG});
   SimulationSettings s;
   s.error0 = Vec::Ones(3);
   REQUIRE_THROWS_WITH(simulate(m, g, s), Contains("error0"));
@@ -264,7 +227,7 @@ TEST_CASE("simulate: bad input", "[unit][simulate][badinput]") {
   p.max = 1;
   p.depends_on = {0};
   m2.premises = {p};
-  REQUIRE_THROWS_AS(simulate(m2, gains_for(m2, {kG, kG}), SimulationSettings{}), std::invalid_argument);
+  REQUIRE_THROWS_AS(simulate(m2, nominal_gains(m2, {kG, kG}), SimulationSettings{}), std::invalid_argument);
 }
 
 TEST_CASE("simulate: fuzzy observer on a 2-rule model with a linear premise", "[unit][simulate]") {
@@ -288,7 +251,7 @@ TEST_CASE("simulate: fuzzy observer on a 2-rule model with a linear premise", "[
   const Mat G = M(2, 1, {2, -1});
   SimulationSettings s;
   s.t_end = 10.0;
-  const SimulationResult r = simulate(m, gains_for(m, {G, G}), s);
+  const SimulationResult r = simulate(m, nominal_gains(m, {G, G}), s);
   INFO(r.message);
   REQUIRE(r.finite);
   // The premise is measured, so e' = Σ h_i(z)(A_i − G C) e with He(A_i − GC) ⪯ −I (P = I):
@@ -303,7 +266,7 @@ TEST_CASE("simulate: FJRM from rest leaves the paper's domain", "[unit][simulate
   FjrmOptions o;
   o.premises = FjrmPremises::Z2;
   const TSModel m = make_fjrm_model(o);
-  GainsFile g = gains_for(m, std::vector<Mat>(2, Mat::Zero(6, 1)));
+  GainsFile g = nominal_gains(m, std::vector<Mat>(2, Mat::Zero(6, 1)));
   Mat G = Mat::Zero(6, 1);
   G(3, 0) = 20.0;
   g.G = {G, G};
@@ -335,7 +298,7 @@ TEST_CASE("write_csv and plot_simulation", "[unit][simulate][output]") {
   SimulationSettings s;
   s.t_end = 8.0;
   s.error0 = (Vec(2) << 0.5, -0.5).finished();
-  const SimulationResult r = simulate(m, gains_for(m, {kG}, 0.8), s);
+  const SimulationResult r = simulate(m, nominal_gains(m, {kG}, Mat(), 0.8), s);
   const auto dir = output_dir();
   const auto csv = dir / "linear.csv";
   const auto png = dir / "linear.png";
@@ -388,7 +351,7 @@ TEST_CASE("write_csv and plot_simulation", "[unit][simulate][output]") {
   const TSModel fm = make_fjrm_model(o);
   Mat G = Mat::Zero(6, 1);
   G(3, 0) = 20.0;
-  GainsFile fg = gains_for(fm, {G, G});
+  GainsFile fg = nominal_gains(fm, {G, G});
   SimulationSettings fs;
   fs.t_end = 10.0;
   const SimulationResult fr = simulate(fm, fg, fs);
@@ -402,18 +365,18 @@ TEST_CASE("monte_carlo: stable observer converges, unstable does not, seeded", "
   SimulationSettings s;
   s.t_end = 10.0;
   s.output_dt = 0.05;
-  const MonteCarloResult mc = monte_carlo(m, gains_for(m, {kG}), s, 12, 1.0, 7);
+  const MonteCarloResult mc = monte_carlo(m, nominal_gains(m, {kG}), s, 12, 1.0, 7);
   CHECK(mc.runs == 12);
   CHECK(mc.converged == 12);  // ‖e(10)‖ ≈ e^{−10}·‖e(0)‖·κ(V) ≪ 1e-2·‖e(0)‖
   CHECK(mc.share_converged == 1.0);
   CHECK(mc.worst_final_error < 1e-3);
-  const MonteCarloResult again = monte_carlo(m, gains_for(m, {kG}), s, 12, 1.0, 7);
+  const MonteCarloResult again = monte_carlo(m, nominal_gains(m, {kG}), s, 12, 1.0, 7);
   CHECK(again.worst_final_error == mc.worst_final_error);  // reproducible
 
   // G = (−10, 0): A − GC = [10 1; −2 −3] has trace 7 > 0, unstable.
-  const MonteCarloResult bad = monte_carlo(m, gains_for(m, {M(2, 1, {-10, 0})}), s, 5, 1.0, 7);
+  const MonteCarloResult bad = monte_carlo(m, nominal_gains(m, {M(2, 1, {-10, 0})}), s, 5, 1.0, 7);
   CHECK(bad.converged == 0);
   CHECK(bad.worst_final_error > 1.0);
-  REQUIRE_THROWS_AS(monte_carlo(m, gains_for(m, {kG}), s, 0, 1.0, 7), std::invalid_argument);
-  REQUIRE_THROWS_AS(monte_carlo(m, gains_for(m, {kG}), s, 3, -1.0, 7), std::invalid_argument);
+  REQUIRE_THROWS_AS(monte_carlo(m, nominal_gains(m, {kG}), s, 0, 1.0, 7), std::invalid_argument);
+  REQUIRE_THROWS_AS(monte_carlo(m, nominal_gains(m, {kG}), s, 3, -1.0, 7), std::invalid_argument);
 }
