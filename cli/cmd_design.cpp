@@ -451,7 +451,8 @@ int run_design(const DesignCommand& o) {
     nlohmann::json probes = nlohmann::json::array();
     for (const synth::AlphaProbe& p : r.alpha_search->probes)
       probes.push_back({{"alpha", p.alpha}, {"value", json_number(p.value)}, {"slope", json_number(p.slope)},
-                        {"feasible", p.feasible}, {"refuted", p.refuted}, {"status", synth::to_string(p.status)},
+                        {"achieved_alpha", json_number(p.achieved)}, {"feasible", p.feasible},
+                        {"refuted", p.refuted}, {"status", synth::to_string(p.status)},
                         {"iterations", p.iterations}});
     j["alpha_search"] = {{"alpha_lo", json_number(r.alpha_search->alpha_lo)},
                          {"alpha_hi", json_number(r.alpha_search->alpha_hi)},

@@ -4,6 +4,9 @@
 
 #include "tsobs/model/format.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -28,6 +31,41 @@ double slope_of(const DesignRun& run) {
     s += (discrete ? 2.0 * f.sample_time : 2.0) * (dual[k].topLeftCorner(f.n, f.n).cwiseProduct(run.design.P)).sum();
   }
   return s;
+}
+
+/// The largest α' >= α at which the probe's own point (P, W_i) still holds every rule block with
+/// margin ε at t = 0 (NaN when it does not hold them at α itself, or without a design). α enters
+/// the rule blocks as c·α·P in the (1,1) corner (c = 2, or 2T for the discrete observer's blocks,
+/// as in slope_of), so with S_k = −M_k(α) − εI ≻ 0 the step δ = α' − α is the largest with
+/// S_k − c δ·diag(P, 0) ⪰ 0: δ = 1 / (c λ_max(Lᵀ [S_k⁻¹]₁₁ L)), P = LLᵀ, over the blocks. A
+/// generalized eigenvalue of the point, no solve: a lower bound on α* up to rounding, used as the
+/// next probe where the probe gave no slope and as a floor under the Newton steps (the probe at
+/// α' is then feasible by construction, its solve only has to confirm it and give a slope).
+double achieved_alpha(const DesignRun& run, double alpha, double epsilon) {
+  const Formulation& f = run.formulation;
+  const double nan = std::nan("");
+  if (!run.has_design || f.t_var < 0 || run.result.x.size() != f.problem.num_vars() || f.n <= 0) return nan;
+  Vec x = run.result.x;
+  x(f.t_var) = 0.0;
+  const Eigen::LLT<Mat> lp(f.P_value(x));
+  if (lp.info() != Eigen::Success) return nan;
+  const Mat L = lp.matrixL();
+  double delta = kInf;
+  for (int k = 0; k < static_cast<int>(f.problem.blocks.size()); ++k) {
+    if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) != f.bound_blocks.end()) continue;
+    const bool discrete = std::find(f.discrete_blocks.begin(), f.discrete_blocks.end(), k) != f.discrete_blocks.end();
+    const double c = discrete ? 2.0 * f.sample_time : 2.0;
+    const Mat M = f.problem.blocks[k].evaluate(x);
+    if (M.rows() < f.n) return nan;
+    const Mat S = -M - epsilon * Mat::Identity(M.rows(), M.cols());
+    const Eigen::LLT<Mat> ls(S);
+    if (ls.info() != Eigen::Success) return nan;  // the point does not hold this block at α
+    const Mat Sinv11 = ls.solve(Mat::Identity(M.rows(), f.n)).topRows(f.n);
+    const Mat K = L.transpose() * Sinv11 * L;
+    const double lam = Eigen::SelfAdjointEigenSolver<Mat>(0.5 * (K + K.transpose()), Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+    if (lam > 0.0 && c > 0.0) delta = std::min(delta, 1.0 / (c * lam));
+  }
+  return std::isfinite(delta) ? alpha + delta : nan;
 }
 
 /// What a margin solve at α says. Feasible: a point whose rule blocks hold with margin ε (as the
@@ -82,6 +120,7 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
   double top = kInf;  // the smallest α not shown feasible (refuted or neither): the search stays below
   // Value v and slope v' at α_lo and at top (NaN where the solve gave none).
   double v_lo = std::nan(""), s_lo = std::nan(""), v_top = std::nan(""), s_top = std::nan("");
+  double a_lo = std::nan("");  // the α the design at α_lo achieves (achieved_alpha; NaN: none)
   double root = std::nan("");  // the latest Newton prediction of α* from the feasible side
   double creep = 0.0;          // the step above α_lo once that prediction is used up
   std::vector<double> widths;  // top − α_lo after each probe
@@ -108,13 +147,15 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
         solver.progress(q);
       };
     DesignRun run = solve_design(model, fs, backend, s);
-    const AlphaProbe p = classify(run, alpha, eps);
+    AlphaProbe p = classify(run, alpha, eps);
+    if (p.feasible) p.achieved = achieved_alpha(run, alpha, eps);
     out.probes.push_back(p);
     out.iterations += p.iterations;
     if (p.feasible && alpha > lo) {
       lo = alpha;
       v_lo = p.value;
       s_lo = p.slope;
+      a_lo = p.achieved;
       out.design = std::move(run);
     } else if (!p.feasible) {
       if (alpha < top) {
@@ -134,12 +175,20 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
   // Newton's from the feasible side (it overshoots at most a little, and its prediction is kept
   // until a new feasible slope replaces it; once the feasible end has passed it, the steps above
   // α_lo double from half the tolerance), else Newton's from the top end, else the secant
-  // through both ends, else bisection (also when two probes have not halved the bracket). A step
-  // stays half the tolerance inside it.
+  // through both ends, else bisection (also when two probes have not halved the bracket). No
+  // step goes below the α the feasible end's own point achieves (achieved_alpha), which is also
+  // the step when none of the others applies. A step stays half the tolerance inside the bracket.
   auto next_alpha = [&](double width) {
     const double upper = std::min(top, settings.alpha_max);
     const double vt = 0.5 * eps;  // the target level, between v <= 0 and v > ε
-    auto inside = [&](double a) { return a > lo && (upper == kInf || a < upper - 0.5 * width); };
+    // Closed at the half-tolerance below the top end: the secant and the clamps land exactly
+    // there when the root is just below it, and a probe there closes the bracket when feasible.
+    // (Strictly below the top end itself: at α_lo = 0 the width underflows against it.)
+    auto inside = [&](double a) { return a > lo && (upper == kInf || (a < upper && a <= upper - 0.5 * width)); };
+    // Everything up to the α the feasible end's own point achieves is feasible (up to rounding):
+    // no step goes below it, and bisection starts from it (when it is half a tolerance above
+    // α_lo: a floor within rounding of α_lo would only repeat the probe).
+    const double base = std::isfinite(a_lo) && a_lo > lo + 0.5 * width && inside(a_lo) ? a_lo : lo;
     if (std::isfinite(v_lo) && std::isfinite(s_lo) && s_lo > 0.0) {
       root = lo - (v_lo - vt) / s_lo;
       creep = 0.5 * width;
@@ -162,15 +211,18 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
       next = std::clamp(lo + (top - lo) * (vt - v_lo) / (v_top - v_lo), lo + 0.5 * width,
                         std::max(lo + 0.5 * width, top - 0.5 * width));
     }
+    if (base > lo && (!std::isfinite(next) || next < base)) next = base;
     // Two probes that have not halved the bracket (far from the root the two one-sided steps
     // can both make little progress): bisection.
     const bool slow = top < kInf && widths.size() >= 3 && (top - lo) > 0.5 * widths[widths.size() - 3];
     // Bisection on a log scale while the bracket spans more than a factor 4 (α_max = 1e3 is
     // decades above typical rates: halving from it took ten probes to reach α* ≈ 2), linear after.
-    if (!std::isfinite(next) || slow || !inside(next))
-      next = upper == kInf ? std::max(2.0 * lo, lo + 1.0)
-             : lo > 0.0 && upper > 4.0 * lo ? std::sqrt(lo * upper)
-                                            : 0.5 * (lo + upper);
+    if (!std::isfinite(next) || slow || !inside(next)) {
+      next = upper == kInf ? std::max(2.0 * base, base + 1.0)
+             : base > 0.0 && upper > 4.0 * base ? std::sqrt(base * upper)
+                                                : 0.5 * (base + upper);
+      if (!inside(next)) next = 0.5 * (lo + upper);
+    }
     return std::min(next, settings.alpha_max);
   };
   auto out_of_time = [&] { return elapsed() >= solver.time_limit_s; };

@@ -112,6 +112,20 @@ TEST_CASE("random families: max-alpha intervals contain every decay rate another
     REQUIRE(bar.verified());
     REQUIRE(bar.interval);
     CHECK(verify::certify(m, *bar.gains).verdict == verify::Verdict::Verified);
+    // The α each feasible probe's own point achieves (the search's floor, a generalized
+    // eigenvalue of that point) is a decay rate that point proves: at least the probe's α and
+    // never above the certified upper end. The slack 1e-9 relative covers the rounding of one
+    // small symmetric eigenvalue problem (about n·u·cond, far below it), not the margin ε.
+    REQUIRE(bar.alpha_search);
+    int achieved = 0;
+    for (const synth::AlphaProbe& p : bar.alpha_search->probes) {
+      if (!p.feasible || !std::isfinite(p.achieved)) continue;
+      INFO("probe at alpha " << p.alpha << ": achieved " << p.achieved);
+      CHECK(p.achieved >= p.alpha);
+      CHECK(p.achieved <= bar.interval->upper * (1.0 + 1e-9));
+      ++achieved;
+    }
+    CHECK(achieved >= 1);
     s.backend = "ipopt";
     const pipeline::Result ip = pipeline::run_design(m, s);
     if (ip.verified()) {

@@ -35,6 +35,10 @@ struct AlphaProbe {
   double value = std::numeric_limits<double>::quiet_NaN();  ///< v(α) = t* (NaN: not solved to optimum)
   double slope = std::numeric_limits<double>::quiet_NaN();  ///< v'(α) from the dual point (NaN: none)
   bool feasible = false;  ///< a point with rule-block margin >= ε
+  /// Feasible probes: the largest α at which the probe's own (P, W_i) still holds the rule blocks
+  /// with margin ε (a generalized eigenvalue of the point, no solve; NaN: not computed). The
+  /// search steps no lower than this.
+  double achieved = std::numeric_limits<double>::quiet_NaN();
   bool refuted = false;   ///< v(α) > 0 with a dual point (a certificate candidate), or phase 1 Infeasible
   SolveStatus status = SolveStatus::NotRun;
   int iterations = 0;
