@@ -219,6 +219,37 @@ TEST_CASE("certify: tampered gains do not verify", "[unit]") {
   }
 }
 
+TEST_CASE("certify: verdict_only gives the same verdict and guarantee, without the information", "[unit]") {
+  const TSModel m = two_rule_model();
+  const GainsFile good = good_nominal(m);
+  std::vector<GainsFile> cases;
+  for (double alpha : {0.0, 0.4, 0.5 - 1e-9, 0.5 - 4e-16, 0.5, 0.7}) {  // across the boundary α = 0.5
+    GainsFile g = good;
+    g.alpha = alpha;
+    cases.push_back(g);
+  }
+  GainsFile bad_first = good;
+  bad_first.G[0](1, 0) += 5.0;  // rule 1 fails: the rest is not checked
+  cases.push_back(bad_first);
+  GainsFile flipped = good;
+  flipped.P = -flipped.P;  // only "P > 0", the last block, fails
+  cases.push_back(flipped);
+  CertifySettings quick;
+  quick.verdict_only = true;
+  for (const GainsFile& g : cases) {
+    const Certificate full = certify(m, g);
+    const Certificate fast = certify(m, g, quick);
+    INFO("alpha " << g.alpha << ": " << full.message);
+    CHECK(fast.verdict == full.verdict);
+    CHECK(fast.covers_observer == full.covers_observer);
+    CHECK(fast.guarantee == full.guarantee);
+    CHECK(fast.blocks.size() <= full.blocks.size());
+    CHECK(std::isnan(fast.max_real_eig_rules));
+    if (full.verdict == Verdict::Verified) CHECK(fast.margin == full.margin);  // every block checked
+  }
+  CHECK(certify(m, bad_first, quick).blocks.size() == 1);
+}
+
 TEST_CASE("certify: a gains file for another model is a GainsFileError", "[unit][badinput]") {
   const TSModel m = two_rule_model();
   GainsFile g = good_nominal(m);

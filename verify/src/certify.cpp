@@ -286,8 +286,16 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
   out.proof_bound = 0.0;
   const BlockCheck* worst = nullptr;
   bool all_proved = true;
-  for (const BuiltBlock& b : built) out.blocks.push_back(check_negative_definite(b.name, b.m));
-  bool all_beyond = true;  // every block's own −λ_max beyond margin_factor × its own proof bound
+  bool stopped_early = false;  // verdict_only: a block failed, the rest were not checked
+  for (const BuiltBlock& b : built) {
+    out.blocks.push_back(check_negative_definite(b.name, b.m));
+    const BlockCheck& bc = out.blocks.back();
+    if (settings.verdict_only && !(bc.proved && -bc.lambda_max >= settings.margin_factor * bc.proof_bound)) {
+      stopped_early = true;  // this block alone keeps the verdict from "verified" (below)
+      break;
+    }
+  }
+  bool all_beyond = !stopped_early;  // every block's own −λ_max beyond margin_factor × its own proof bound
   for (const BlockCheck& bc : out.blocks) {
     // A non-finite block counts as margin −∞.
     const double m = std::isnan(bc.lambda_max) ? -std::numeric_limits<double>::infinity() : -bc.lambda_max;
@@ -311,12 +319,13 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
   const std::size_t r = sys.size();
   std::vector<Mat> closed(r);
   out.max_real_eig_rules = -std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < r; ++i) {
+  if (settings.verdict_only) out.max_real_eig_rules = kNaN;
+  for (std::size_t i = 0; i < r && !settings.verdict_only; ++i) {
     closed[i] = sys[i] - gain_of(i) * model.C;
     out.max_real_eig_rules = std::max(out.max_real_eig_rules, max_real_eig(closed[i]));
   }
   out.max_real_eig_combinations = out.max_real_eig_rules;
-  if (r > 1 && settings.random_combinations > 0) {
+  if (r > 1 && settings.random_combinations > 0 && !settings.verdict_only) {
     std::mt19937_64 rng(settings.seed);
     std::exponential_distribution<double> expo(1.0);  // normalised exponentials: uniform on the simplex
     out.max_real_eig_combinations = -std::numeric_limits<double>::infinity();
@@ -329,7 +338,7 @@ Certificate certify(const TSModel& model, const GainsFile& gains, const CertifyS
       out.max_real_eig_combinations = std::max(out.max_real_eig_combinations, max_real_eig(Mk));
     }
   }
-  const std::string eig_note = "; max Re eig(A_i - G_i C) = " + fmt(out.max_real_eig_rules, 3) +
+  const std::string eig_note = settings.verdict_only ? std::string() : "; max Re eig(A_i - G_i C) = " + fmt(out.max_real_eig_rules, 3) +
                                " over the " + (info.on_jacobian_vertices ? std::string("vertices") : std::string("rules")) + ", " + fmt(out.max_real_eig_combinations, 3) + " over " +
                                std::to_string(settings.random_combinations) + " random convex combinations";
 

@@ -33,6 +33,12 @@ struct CertifySettings {
   /// obstruction). A caller that only asks "proved or not" (the robustness search) sets this
   /// false: the verdict is then "inconclusive" where it could have been "infeasible".
   bool seek_infeasibility = true;
+  /// Only the verdict and the guarantee are asked (the robustness search, hundreds of re-proofs):
+  /// the block checks stop at the first block that fails (the verdict is then not "verified",
+  /// whatever the rest), and the eigenvalues of the error dynamics, information only, are not
+  /// computed (NaN). The verdict is the same as without it; `blocks` and `margin` may then cover
+  /// only the blocks checked.
+  bool verdict_only = false;
   void validate() const;
 };
 
