@@ -52,6 +52,7 @@ struct DesignCommand {
   double tolerance = 1e-8;
   std::string algorithm;
   int beta_evaluations = 20000;
+  bool full_beta_search = false;
   std::uint64_t seed = 1;
   std::string formulation = "auto";
   std::string scale_states = "none";
@@ -80,7 +81,9 @@ std::function<void(const synth::SolveProgress&)> progress_printer() {
 /// the time it took [s].
 double report_robustness(std::ostream& rep, nlohmann::json& j, const TSModel& model, const pipeline::Result& r,
                        const pipeline::Settings& s) {
-  const pipeline::Robustness rb = pipeline::parameter_robustness(model, *r.gains, s.certify);
+  pipeline::RobustnessSettings rs;
+  rs.threads = s.solver.barrier.threads;  // --threads: 0, every core
+  const pipeline::Robustness rb = pipeline::parameter_robustness(model, *r.gains, s.certify, rs);
   if (rb.parameters.empty()) return rb.time_s;
   rep << "Robustness (one parameter at a time: the model rebuilt with the changed value, the same gains re-proved by verify"
       << (rb.observer ? ", the LMI and the observer guarantee" : ", the LMI") << "; each end shown was itself re-proved, "
@@ -155,6 +158,7 @@ pipeline::Settings to_pipeline_settings(const DesignCommand& o) {
   synth::set_algorithm(s.solver, pipeline::resolve_backend(o.backend, s.design), o.algorithm);
   s.beta.seed = static_cast<unsigned>(o.seed);
   s.beta.max_evaluations = o.beta_evaluations;
+  s.full_beta_search = o.full_beta_search;
   s.validate();
   return s;
 }
@@ -386,6 +390,9 @@ int run_design(const DesignCommand& o) {
           << "): certified upper bound " << fmt(r.beta_required) << ", global-search lower estimate "
           << fmt(r.beta_required_lower) << " (" << r.beta_bound->evaluations << " evaluations, seed " << o.seed << ", "
           << fmt(r.beta_bound->time_s, 3) << " s)\n";
+      if (!r.beta_bound->ended_early.empty())
+        rep << "  the search ended after its scouting round: " << r.beta_bound->ended_early
+            << " (--full-beta-search spends all " << o.beta_evaluations << " evaluations on the estimate)\n";
       const auto& given = structured ? r.beta_bound->given_structured : r.beta_bound->given_upper;
       if (given)
         rep << "  the model file gives " << (structured ? "mismatch.beta = " : "beta_required = ") << fmt(*given)
@@ -408,6 +415,10 @@ int run_design(const DesignCommand& o) {
     j["solve_time_s"] = r.run.solve_time_s;
     j["beta_required"] = json_number(r.beta_required);
     j["beta_required_lower"] = json_number(r.beta_required_lower);
+    if (r.beta_bound)
+      j["beta_search"] = {{"evaluations", r.beta_bound->evaluations},
+                          {"ended_early", r.beta_bound->ended_early.empty() ? nlohmann::json(nullptr)
+                                                                            : nlohmann::json(r.beta_bound->ended_early)}};
     if (r.run.reduced) {
       // The reduced optimum, the back-off at which the gains were recovered and their sizes
       // (synth/design.hpp, reduced.hpp); the text report has them in the solver's message.
@@ -534,10 +545,14 @@ Runner add_design(CLI::App& app) {
                  "LD_MMA | LD_CCSAQ)");
   app.add_option("--beta-evaluations", o->beta_evaluations, "Evaluations of the global search for beta_required")
       ->check(integer_at_least("the number of evaluations", 1));
+  app.add_flag("--full-beta-search", o->full_beta_search,
+               "Spend all --beta-evaluations on the lower estimate of beta_required; by default the search ends "
+               "after its scouting round (a tenth) when that already decides the observer guarantee against the "
+               "design's beta* (the same verdict, a looser printed estimate)");
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
   app.add_flag("--quiet,-q", o->quiet, "No progress lines on stderr during long solves (--json never prints them)");
   app.add_option("--threads", o->threads,
-                 "Threads of the barrier's per-rule work (0: every core, the default; the result is bit-identical "
+                 "Threads of the barrier's per-rule work and of the robustness re-proofs (0: every core, the default; the result is bit-identical "
                  "for every count)")
       ->check(integer_at_least("the number of threads", 0));
   app.add_flag("!--no-robustness", o->robustness,

@@ -8,7 +8,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <future>
+#include <limits>
 #include <stdexcept>
 
 namespace tsobs::pipeline {
@@ -98,7 +100,7 @@ struct BetaPart {
 /// plant in its own coordinates. Only tsobs's own certified bounds are recorded as "certified";
 /// a number the model file gives is checked against the search's attained ratio — refused with
 /// the witness when exceeded, otherwise left to verify as a named assumption.
-BetaPart beta_required(const TSModel& model, const Settings& s, double time_left) {
+BetaPart beta_required(const TSModel& model, const Settings& s, double time_left, std::function<double()> tolerable_beta) {
   const auto t0 = Clock::now();
   BetaPart res;
   const bool structured = s.design.condition == Condition::Structured;
@@ -115,6 +117,7 @@ BetaPart beta_required(const TSModel& model, const Settings& s, double time_left
   // The search gets what is left of the time limit: stopping it early weakens the lower
   // estimate, never the certified upper bound.
   bs.time_limit_s = std::max(1e-3, std::min(bs.time_limit_s, time_left));
+  if (!s.full_beta_search) bs.tolerable_beta = std::move(tolerable_beta);
   bs.validate();
   res.beta_bound = synth::compute_beta_bound(model, bs);
   const synth::BetaBound& bb = *res.beta_bound;
@@ -364,7 +367,24 @@ Result run_design(const TSModel& model, const Settings& settings) {
   // run's time left, is a safeguard far above them). A model number the search contradicts is
   // now refused after the solve instead of before it: the same message and exit code, and still
   // before anything is written.
+  //
+  // The search needs the solve's result once: after its scouting round it asks for the β the
+  // design tolerates and ends there when that decides the guarantee (synth::BetaBoundSettings::
+  // tolerable_beta; Settings::full_beta_search turns it off). It waits for that answer, so the
+  // result is the same however the two threads are timed. beta_star is declared after beta_job:
+  // on an exception it is destroyed first (a broken promise reads as "no design"), before
+  // beta_job's destructor waits for the search.
   std::future<BetaPart> beta_job;
+  struct BetaStar {
+    std::promise<double> promise;
+    bool given = false;
+    void give(double b) {
+      if (given) return;
+      promise.set_value(b);
+      given = true;
+    }
+  } beta_star;
+  std::shared_future<double> beta_star_value = beta_star.promise.get_future().share();
   auto take_beta = [&] {
     if (!beta_job.valid()) return;
     BetaPart b = beta_job.get();  // rethrows a refused model number (the witness is in the message)
@@ -377,8 +397,18 @@ Result run_design(const TSModel& model, const Settings& settings) {
   if (condition_info(settings.design.condition).has_beta) {
     const double left = settings.solver.time_limit_s - since(t0);
     const bool beside = res.backend != "nlopt";
-    beta_job = std::async(beside ? std::launch::async : std::launch::deferred,
-                          [&model, &settings, left] { return beta_required(model, settings, left); });
+    std::function<double()> tolerable;
+    if (beside)
+      tolerable = [beta_star_value] {
+        try {
+          return beta_star_value.get();
+        } catch (const std::future_error&) {  // the run ended without a design (an exception)
+          return std::numeric_limits<double>::quiet_NaN();
+        }
+      };
+    beta_job = std::async(beside ? std::launch::async : std::launch::deferred, [&model, &settings, left, tolerable] {
+      return beta_required(model, settings, left, tolerable);
+    });
     if (!beside) take_beta();
   }
   // If the solve throws, the search is still joined (a std::async future's destructor waits).
@@ -397,13 +427,14 @@ Result run_design(const TSModel& model, const Settings& settings) {
     res.run.result.message = "the time limit was used up before the solve (by the beta search)";
     res.run.result.raw_status_name = "not run";
   }
-  take_beta();
   const synth::SolveStatus status = res.run.result.status;
   // Finished: the backend decided (an optimum, a feasible point it could not improve, or
   // infeasibility); anything else is a stopped run, never a design.
   res.finished = status == synth::SolveStatus::Optimal || status == synth::SolveStatus::Feasible ||
                  status == synth::SolveStatus::Infeasible;
   if (!res.run.has_design) {
+    beta_star.give(std::numeric_limits<double>::quiet_NaN());
+    take_beta();
     res.outcome = Outcome::NoDesign;
     res.verdict = verify::Verdict::Inconclusive;
     res.message = "the backend returned no usable point";
@@ -414,6 +445,8 @@ Result run_design(const TSModel& model, const Settings& settings) {
 
   t = Clock::now();
   GainsFile g = synth::to_gains_file(solve_model, settings.design, res.run);
+  beta_star.give(g.beta);  // state scaling leaves β unchanged (scaling.hpp: refused where it would not)
+  take_beta();
   g.beta_required = res.beta_required;
   g.beta_required_lower = res.beta_required_lower;
   res.timings.gains_s = since(t);

@@ -4,7 +4,13 @@
 #include "tsobs/model/format.hpp"
 #include "tsobs/model/parameters.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
 #include <cmath>
 #include <stdexcept>
 
@@ -15,6 +21,7 @@ void RobustnessSettings::validate() const {
     throw std::invalid_argument("robustness setting 'max_relative' must be in (0, 1], got " + fmt(max_relative));
   if (bisection_steps < 1 || bisection_steps > 40)
     throw std::invalid_argument("robustness setting 'bisection_steps' must be in [1, 40], got " + std::to_string(bisection_steps));
+  if (threads < 0) throw std::invalid_argument("robustness setting 'threads' must be >= 0, got " + std::to_string(threads));
   if (!(time_limit_s > 0.0) || !std::isfinite(time_limit_s))
     throw std::invalid_argument("robustness setting 'time_limit_s' must be positive and finite, got " + fmt(time_limit_s));
 }
@@ -30,17 +37,27 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
   cs.other_model = true;
   cs.random_combinations = 0;  // information only, not part of the verdict
   cs.seek_infeasibility = false;  // only "proved or not" is asked
+  cs.verdict_only = true;         // the same verdict, without what only the report would show
   {
     verify::CertifySettings own = certify;
     own.random_combinations = 0;
     out.observer = verify::certify(model, gains, own).covers_observer;
   }
+  // The model rebuilds run one at a time: a plant file's goes through GiNaC, which is not
+  // thread-safe (its reference counts and shared constants). The rebuilt model is numbers only,
+  // so its re-proof runs on any thread.
+  std::mutex rebuild;
+  std::atomic<int> proofs{0};
   // Whether the design is proved with parameter `name` at `value`; `why` says why not.
   auto proved = [&](const std::string& name, double value, std::string& why) {
-    ++out.proofs;
+    ++proofs;
     try {
-      const TSModel m = with_parameter(model, name, value);
-      const verify::Certificate c = verify::certify(m, gains, cs);
+      std::optional<TSModel> m;
+      {
+        const std::lock_guard<std::mutex> lock(rebuild);
+        m = with_parameter(model, name, value);
+      }
+      const verify::Certificate c = verify::certify(*m, gains, cs);
       if (c.verdict != verify::Verdict::Verified) {
         why = "the LMI is not proved (" + std::string(verify::to_string(c.verdict)) + ")";
         return false;
@@ -55,43 +72,78 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
       return false;
     }
   };
-  for (const auto& [name, value] : model_parameters(model)) {
-    ParameterMargin pm;
-    pm.name = name;
-    pm.value = value;
-    for (int dir : {-1, +1}) {
-      double lo = 0.0, hi = s.max_relative;
-      std::string why;
-      if (elapsed() > s.time_limit_s) {
-        out.complete = false;
-        (dir < 0 ? pm.down_reason : pm.up_reason) = "not searched (time limit)";
-        continue;
-      }
-      if (value == 0.0) {  // a relative change of 0 is no change
-        (dir < 0 ? pm.down_reason : pm.up_reason) = "the parameter is 0: no relative change";
-        continue;
-      }
-      if (proved(name, value * (1.0 + dir * hi), why)) {
-        (dir < 0 ? pm.down : pm.up) = hi;
-        (dir < 0 ? pm.down_at_limit : pm.up_at_limit) = true;
-        continue;
-      }
-      std::string first_fail = why;
-      for (int k = 0; k < s.bisection_steps && elapsed() <= s.time_limit_s; ++k) {
-        const double mid = 0.5 * (lo + hi);
-        std::string w;
-        if (proved(name, value * (1.0 + dir * mid), w)) {
-          lo = mid;
-        } else {
-          hi = mid;
-          first_fail = w;
-        }
-      }
-      (dir < 0 ? pm.down : pm.up) = lo;
-      (dir < 0 ? pm.down_reason : pm.up_reason) = "at " + fmt(100.0 * hi, 4) + " %: " + first_fail;
+  const std::vector<std::pair<std::string, double>> params = model_parameters(model);
+  out.parameters.resize(params.size());
+  std::atomic<bool> timed_out{false};
+  // One task per parameter and direction: a bisection of its own, whatever thread runs it, so the
+  // margins do not depend on the thread count (only on the time limit, when it is reached).
+  auto search = [&](std::size_t task) {
+    const std::size_t ip = task / 2;
+    const int dir = task % 2 == 0 ? -1 : +1;
+    const std::string& name = params[ip].first;
+    const double value = params[ip].second;
+    ParameterMargin& pm = out.parameters[ip];
+    double& end = dir < 0 ? pm.down : pm.up;
+    bool& at_limit = dir < 0 ? pm.down_at_limit : pm.up_at_limit;
+    std::string& reason = dir < 0 ? pm.down_reason : pm.up_reason;
+    double lo = 0.0, hi = s.max_relative;
+    std::string why;
+    if (elapsed() > s.time_limit_s) {
+      timed_out = true;
+      reason = "not searched (time limit)";
+      return;
     }
-    out.parameters.push_back(pm);
+    if (value == 0.0) {  // a relative change of 0 is no change
+      reason = "the parameter is 0: no relative change";
+      return;
+    }
+    if (proved(name, value * (1.0 + dir * hi), why)) {
+      end = hi;
+      at_limit = true;
+      return;
+    }
+    std::string first_fail = why;
+    for (int k = 0; k < s.bisection_steps && elapsed() <= s.time_limit_s; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      std::string w;
+      if (proved(name, value * (1.0 + dir * mid), w)) {
+        lo = mid;
+      } else {
+        hi = mid;
+        first_fail = w;
+      }
+    }
+    end = lo;
+    reason = "at " + fmt(100.0 * hi, 4) + " %: " + first_fail;
+  };
+  for (std::size_t ip = 0; ip < params.size(); ++ip) {
+    out.parameters[ip].name = params[ip].first;
+    out.parameters[ip].value = params[ip].second;
   }
+  const std::size_t tasks = 2 * params.size();
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t workers = std::min<std::size_t>(tasks, s.threads > 0 ? static_cast<std::size_t>(s.threads) : cores);
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_lock;
+  auto work = [&] {
+    for (std::size_t t = next++; t < tasks; t = next++) {
+      try {
+        search(t);
+      } catch (...) {  // anything but a refused rebuild (caught in proved) ends the search
+        const std::lock_guard<std::mutex> lock(failure_lock);
+        if (!failure) failure = std::current_exception();
+        next = tasks;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (std::thread& th : pool) th.join();
+  if (failure) std::rethrow_exception(failure);
+  out.complete = !timed_out;
+  out.proofs = proofs;
   out.time_s = elapsed();
   return out;
 }

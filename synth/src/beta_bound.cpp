@@ -55,6 +55,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <limits>
 #include <cmath>
 #include <sstream>
@@ -274,23 +275,28 @@ void polish_stage(RatioSearch& s, long evals, double time_s, double stop) {
 }
 
 /// Global search, then local polish, within max_evaluations and time_s; every stage stops as soon
-/// as a ratio >= stop is attained. With a finite stop, a short scouting round comes first (a
-/// tenth of the global budget, then a polish): the supremum often lies where the polish reaches
-/// it long before the global search does. If the round does not reach `stop`, the full search
-/// follows as without it (the round's evaluations are counted against the budget).
-void search(RatioSearch& s, const BetaBoundSettings& st, double time_s, double stop) {
+/// as a ratio >= stop is attained. With a finite stop or a `decided` test, a short scouting round
+/// comes first (a tenth of the global budget, then a polish): the supremum often lies where the
+/// polish reaches it long before the global search does. The search ends after the round when it
+/// reached `stop` or when decided(best) says the rest cannot change a verdict; otherwise the full
+/// search follows as without it (the round's evaluations are counted against the budget).
+/// Returns whether `decided` ended it.
+bool search(RatioSearch& s, const BetaBoundSettings& st, double time_s, double stop,
+            const std::function<bool(double)>& decided = {}) {
   const auto t0 = Clock::now();
   const nlopt::algorithm algo = parse_search(st.algorithm);
   const int global_evals = std::max(1, static_cast<int>(std::lround((1.0 - st.polish_fraction) * st.max_evaluations)));
   const long polish_evals = st.max_evaluations - global_evals;
-  if (std::isfinite(stop) && global_evals >= 1000) {
+  if ((std::isfinite(stop) || decided) && global_evals >= 1000) {
     global_stage(s, algo, global_evals / 10, time_s * 0.1, stop);
     polish_stage(s, polish_evals / 4, time_s * 0.1 - seconds_since(t0), stop);
-    if (s.best() >= stop) return;
+    if (s.best() >= stop) return false;
+    if (decided && decided(s.best())) return true;
   }
   global_stage(s, algo, static_cast<int>(std::max<long>(1, st.max_evaluations - polish_evals - s.evaluations())),
                std::max(1e-3, time_s * (1.0 - st.polish_fraction) - seconds_since(t0)), stop);
   polish_stage(s, st.max_evaluations - s.evaluations(), time_s - seconds_since(t0), stop);
+  return false;
 }
 
 }  // namespace
@@ -425,8 +431,33 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
     return up && std::isfinite(*up) && *up > 0.0 && settings.tight_relative > 0.0 ? *up * (1.0 - settings.tight_relative)
                                                                                   : std::numeric_limits<double>::infinity();
   };
+  // BetaBoundSettings::tolerable_beta: after the scouting round, the decisive search ends when
+  // its attained ratio exceeds β*, its certified bound is at most β*, or there is no design.
+  double waited = 0.0;
+  auto decides = [&](const std::optional<double>& up, const std::optional<double>& given) -> std::function<bool(double)> {
+    if (!settings.tolerable_beta || given) return {};
+    return [&out, &settings, &waited, up](double best) {
+      const auto asked = Clock::now();
+      const double b = settings.tolerable_beta();  // may wait for the solve: not the search's time
+      waited += seconds_since(asked);
+      std::ostringstream why;
+      if (std::isnan(b))
+        why << "no design to judge";
+      else if (best > b)
+        why << "its attained ratio " << fmt(best) << " already exceeds beta* = " << fmt(b)
+            << ", so the guarantee is not proved whatever the bound";
+      else if (up && *up <= b)
+        why << "the certified upper bound " << fmt(*up) << " is already at most beta* = " << fmt(b)
+            << ", so the guarantee holds whatever the estimate";
+      else
+        return false;
+      out.ended_early = why.str();
+      return true;
+    };
+  };
   RatioSearch s(model, Ratio::Delta, settings.min_step);
-  search(s, settings, time_per_search, out.given_upper ? std::numeric_limits<double>::infinity() : stop_at(out.upper));
+  search(s, settings, time_per_search, out.given_upper ? std::numeric_limits<double>::infinity() : stop_at(out.upper),
+         !structured ? decides(out.upper, out.given_upper) : std::function<bool(double)>{});
   out.evaluations = s.evaluations();
   out.lower = s.best();
   out.x = s.best_x();
@@ -442,7 +473,8 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
   if (structured) {
     RatioSearch ss(model, Ratio::Structured, settings.min_step);
     search(ss, settings, std::max(1e-3, settings.time_limit_s - seconds_since(t0)),
-           out.given_structured ? std::numeric_limits<double>::infinity() : stop_at(out.structured_upper));
+           out.given_structured ? std::numeric_limits<double>::infinity() : stop_at(out.structured_upper),
+           decides(out.structured_upper, out.given_structured));
     out.evaluations += ss.evaluations();
     out.structured_lower = ss.best();
     out.structured_x = ss.best_x();
@@ -499,7 +531,7 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
     out.status = BetaBoundStatus::Ok;
   }
   out.message = msg.str();
-  out.time_s = seconds_since(t0);
+  out.time_s = seconds_since(t0) - waited;  // without the wait for β* (tolerable_beta)
   return out;
 }
 

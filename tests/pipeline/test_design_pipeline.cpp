@@ -4,7 +4,9 @@
 // where its point verifies) — and bad settings refused before any work.
 
 #include "tsobs/model/model_file.hpp"
+#include "tsobs/model/parameters.hpp"
 #include "tsobs/pipeline/design_pipeline.hpp"
+#include "tsobs/pipeline/robustness.hpp"
 #include "tsobs/verify/lmi_certificate.hpp"
 
 #include <catch2/catch.hpp>
@@ -152,6 +154,75 @@ TEST_CASE("pipeline: the encoder set-up is verified, with beta_required and the 
   // The gains file as the pipeline returns it is what verify proves again from the file alone.
   const verify::Certificate again = verify::certify(model, *r.gains);
   CHECK(again.verdict == verify::Verdict::Verified);
+}
+
+TEST_CASE("pipeline: the beta search ends where it decides the guarantee, with the verdict of the full search",
+          "[unit][pipeline]") {
+  const TSModel model = example("fjrm-encoder");
+  pipeline::Settings s = lipschitz_max_beta();
+  s.beta = synth::BetaBoundSettings{};  // the default budget: 20000 evaluations
+  const pipeline::Result quick = pipeline::run_design(model, s);
+  s.full_beta_search = true;
+  const pipeline::Result full = pipeline::run_design(model, s);
+  REQUIRE(quick.beta_bound);
+  REQUIRE(full.beta_bound);
+  // β* ≈ 0.106 against a domain that needs ≈ 445: the scouting round's estimate decides.
+  CHECK_THAT(quick.beta_bound->ended_early, Contains("exceeds beta*"));
+  CHECK(full.beta_bound->ended_early.empty());
+  CHECK(quick.beta_bound->evaluations < full.beta_bound->evaluations);
+  CHECK(quick.beta_required_lower <= full.beta_required_lower);
+  CHECK(quick.beta_required_lower > quick.gains->beta);
+  // Everything the verdict rests on is the same.
+  CHECK(quick.beta_required == full.beta_required);
+  CHECK(quick.verdict == full.verdict);
+  CHECK(quick.observer_proved == full.observer_proved);
+  CHECK(quick.gains->beta == full.gains->beta);
+  // Reproducible: the search waits for β*, so thread timing cannot change where it ends.
+  s.full_beta_search = false;
+  const pipeline::Result again = pipeline::run_design(model, s);
+  CHECK(again.beta_required_lower == quick.beta_required_lower);
+  CHECK(again.beta_bound->evaluations == quick.beta_bound->evaluations);
+}
+
+TEST_CASE("pipeline: the robustness margins do not depend on the thread count", "[unit][pipeline][robustness]") {
+  // The FJRM (rebuilt in C++) and a plant file (rebuilt through GiNaC, one rebuild at a time).
+  for (const char* name : {"fjrm-encoder", "vanderpol"}) {
+    const TSModel model = example(name);
+    pipeline::Settings s;
+    s.design.condition = Condition::Nominal;
+    s.compute_beta_required = false;
+    const pipeline::Result r = pipeline::run_design(model, s);
+    REQUIRE(r.verified());
+    pipeline::RobustnessSettings one, two;
+    one.threads = 1;
+    two.threads = 2;
+    const pipeline::Robustness a = pipeline::parameter_robustness(model, *r.gains, s.certify, one);
+    const pipeline::Robustness b = pipeline::parameter_robustness(model, *r.gains, s.certify, two);
+    INFO(name);
+    REQUIRE_FALSE(a.parameters.empty());
+    CHECK(a.complete);
+    CHECK(b.complete);
+    CHECK(a.proofs == b.proofs);
+    REQUIRE(a.parameters.size() == b.parameters.size());
+    for (std::size_t i = 0; i < a.parameters.size(); ++i) {
+      const pipeline::ParameterMargin &p = a.parameters[i], &q = b.parameters[i];
+      INFO(p.name);
+      CHECK(p.name == q.name);
+      CHECK(p.down == q.down);
+      CHECK(p.up == q.up);
+      CHECK(p.down_reason == q.down_reason);
+      CHECK(p.up_reason == q.up_reason);
+      // Each end shown was itself re-proved (robustness.hpp): check one directly.
+      if (p.up > 0.0)
+        CHECK(verify::certify(with_parameter(model, p.name, p.value * (1.0 + p.up)), *r.gains,
+                              [] {
+                                verify::CertifySettings o;
+                                o.other_model = true;
+                                return o;
+                              }())
+                  .verdict == verify::Verdict::Verified);
+    }
+  }
 }
 
 TEST_CASE("pipeline: a run stopped by its iteration limit is not a design, even where its point verifies",

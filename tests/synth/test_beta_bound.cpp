@@ -13,6 +13,7 @@
 
 using namespace tsobs;
 using namespace tsobs::synth;
+using Catch::Matchers::Contains;
 using Catch::Matchers::WithinRel;
 
 namespace {
@@ -225,6 +226,79 @@ TEST_CASE("beta bound: FJRM lower estimate approaches the closed form", "[unit][
     CHECK(*b.structured_lower <= *b.structured_upper * (1.0 + 1e-9));
     CHECK(*b.structured_lower >= *b.structured_upper * (1.0 - 1e-3));
     CHECK(b.structured_residual < 1e-6);  // measured ~2e-9: rounding of Δ's cancelling terms
+  }
+}
+
+TEST_CASE("beta bound: tolerable_beta ends the search after its scouting round only where that decides",
+          "[unit][beta]") {
+  const TSModel m = make_fjrm_model(FjrmOptions{});
+  REQUIRE(m.beta_required_upper);
+  const double upper = *m.beta_required_upper;
+  // The lipschitz condition's search (the Δ ratio): `structured` off, else the structured
+  // ratio would be the decisive one.
+  BetaBoundSettings delta;
+  delta.structured = false;
+  const BetaBound full = compute_beta_bound(m, delta);  // the default search, no β* to compare with
+  CHECK(full.ended_early.empty());
+  int asked = 0;
+  auto with = [&](double beta_star) {
+    BetaBoundSettings s = delta;
+    s.tolerable_beta = [&asked, beta_star] {
+      ++asked;
+      return beta_star;
+    };
+    return compute_beta_bound(m, s);
+  };
+  SECTION("beta* below the attained ratio: not proved whatever the bound") {
+    const BetaBound b = with(0.1);
+    CHECK(asked == 1);
+    CHECK_THAT(b.ended_early, Contains("exceeds beta*"));
+    CHECK(b.lower > 0.1);
+    CHECK(b.lower <= full.lower);  // a part of the same search: never a better estimate
+    CHECK(b.evaluations < full.evaluations);
+    CHECK(b.upper == full.upper);  // the certified bound does not depend on the search
+  }
+  SECTION("beta* at least the certified bound: proved whatever the estimate") {
+    const BetaBound b = with(2.0 * upper);
+    CHECK(asked == 1);
+    CHECK_THAT(b.ended_early, Contains("certified upper bound"));
+    CHECK(b.evaluations < full.evaluations);
+  }
+  SECTION("no design (NaN)") {
+    const BetaBound b = with(std::numeric_limits<double>::quiet_NaN());
+    CHECK_THAT(b.ended_early, Contains("no design"));
+  }
+  SECTION("beta* between the estimate and the bound: the whole search, exactly as without it") {
+    // The scouting round ends about 1.4e-3 below the closed form (measured 444.979 of 445.601);
+    // 1e-4 below the bound lies between, and the default search stops within 1e-3 of it.
+    const BetaBound b = with(upper * (1.0 - 1e-4));
+    CHECK(asked == 1);
+    CHECK(b.ended_early.empty());
+    CHECK(b.lower == full.lower);
+    CHECK(b.evaluations == full.evaluations);
+  }
+  SECTION("a bound the model file gives is searched in full (the search must try to contradict it)") {
+    TSModel given = m;
+    given.beta_required_upper_from = Provenance::Given;
+    BetaBoundSettings s = delta;
+    s.tolerable_beta = [&asked] {
+      ++asked;
+      return 0.1;
+    };
+    const BetaBound b = compute_beta_bound(given, s);
+    CHECK(asked == 0);
+    CHECK(b.ended_early.empty());
+  }
+  SECTION("too small a budget has no scouting round: nothing is asked") {
+    BetaBoundSettings s = delta;
+    s.max_evaluations = 1000;  // a global share of 800 < 1000
+    s.tolerable_beta = [&asked] {
+      ++asked;
+      return 0.1;
+    };
+    const BetaBound b = compute_beta_bound(m, s);
+    CHECK(asked == 0);
+    CHECK(b.ended_early.empty());
   }
 }
 

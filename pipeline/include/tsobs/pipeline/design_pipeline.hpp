@@ -49,6 +49,11 @@ struct Settings {
   bool compute_beta_required = true;
   /// The global search of the β bound (evaluations, seed, algorithm).
   synth::BetaBoundSettings beta;
+  /// Spend the β search's whole budget even where the guarantee is decided after its scouting
+  /// round (synth::BetaBoundSettings::tolerable_beta, which the pipeline sets from the solve's
+  /// β* when this is false). The default ends it there: the rest would only tighten the printed
+  /// lower estimate. Off or on, the same verdict.
+  bool full_beta_search = false;
   /// verify's settings (random convex combinations, margin factor).
   verify::CertifySettings certify;
   /// A design is called optimal when its certified interval (Result::interval) is at most this

@@ -27,6 +27,9 @@ struct RobustnessSettings {
   int bisection_steps = 10;
   /// Wall-clock budget for all parameters [s]; what is left unsearched is reported as such.
   double time_limit_s = 30.0;
+  /// Threads for the searches (one per parameter and direction at a time); 0: every core. The
+  /// margins do not depend on it (each search is a bisection of its own).
+  int threads = 0;
   void validate() const;
 };
 

@@ -16,6 +16,7 @@
 
 #include "tsobs/model/ts_model.hpp"
 
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -50,6 +51,16 @@ struct BetaBoundSettings {
   double tight_relative = 1e-3;
   /// Also estimate the structured ratio ‖φ‖/‖E e‖ when the model has a mismatch (H, E).
   bool structured = true;
+  /// The β the design tolerates (β*), asked once, after the scouting round of the search whose
+  /// ratio the guarantee compares with β* (the Δ ratio; the structured ratio when `structured`).
+  /// The search ends there when its verdict no longer depends on it: the attained ratio already
+  /// exceeds β* (the guarantee is not proved, and no bound could prove it), the certified upper
+  /// bound is at most β* (proved), or β* is NaN (no design to judge). More evaluations would
+  /// only tighten the printed lower estimate. Not applied when the model file gives its own
+  /// bound (the search must try to contradict it), nor below 1250 evaluations (no scouting
+  /// round). Empty (the default): the whole search. The answer must not depend on timing (the
+  /// pipeline passes the solve's result, waited for), or the search is not reproducible.
+  std::function<double()> tolerable_beta;
   /// Throws std::invalid_argument naming the field (non-positive, NaN, out of range, unknown).
   void validate() const;
 };
@@ -91,8 +102,11 @@ struct BetaBound {
   /// mismatch claims; anything large means the model's H is wrong.
   double structured_residual = 0.0;
 
+  /// Why the decisive search ended after its scouting round (BetaBoundSettings::tolerable_beta),
+  /// with β*; empty when it did not.
+  std::string ended_early;
   long evaluations = 0;  ///< objective evaluations, all searches
-  double time_s = 0.0;
+  double time_s = 0.0;   ///< wall time of the searches, without waiting for tolerable_beta
 };
 
 /// Lower estimate and certified upper bound of β_req (and of the structured β_s). Throws
