@@ -391,7 +391,7 @@ int run_design(const DesignCommand& o) {
           << fmt(r.beta_required_lower) << " (" << r.beta_bound->evaluations << " evaluations, seed " << o.seed << ", "
           << fmt(r.beta_bound->time_s, 3) << " s)\n";
       if (!r.beta_bound->ended_early.empty())
-        rep << "  the search ended after its scouting round: " << r.beta_bound->ended_early
+        rep << "  the search ended early: " << r.beta_bound->ended_early
             << " (--full-beta-search spends all " << o.beta_evaluations << " evaluations on the estimate)\n";
       const auto& given = structured ? r.beta_bound->given_structured : r.beta_bound->given_upper;
       if (given)
@@ -547,7 +547,7 @@ Runner add_design(CLI::App& app) {
       ->check(integer_at_least("the number of evaluations", 1));
   app.add_flag("--full-beta-search", o->full_beta_search,
                "Spend all --beta-evaluations on the lower estimate of beta_required; by default the search ends "
-               "after its scouting round (a tenth) when that already decides the observer guarantee against the "
+               "within its scouting round (a tenth) when that already decides the observer guarantee against the "
                "design's beta* (the same verdict, a looser printed estimate)");
   app.add_option("--seed", o->seed, "Seed of the global search")->check(integer_at_least("the seed", 0));
   app.add_flag("--quiet,-q", o->quiet, "No progress lines on stderr during long solves (--json never prints them)");

@@ -119,7 +119,9 @@ BetaPart beta_required(const TSModel& model, const Settings& s, double time_left
   bs.time_limit_s = std::max(1e-3, std::min(bs.time_limit_s, time_left));
   if (!s.full_beta_search) bs.tolerable_beta = std::move(tolerable_beta);
   bs.validate();
+  const auto tc = Clock::now();
   res.beta_bound = synth::compute_beta_bound(model, bs);
+  const double waited = since(tc) - res.beta_bound->time_s;  // for the solve's β* (tolerable_beta)
   const synth::BetaBound& bb = *res.beta_bound;
   if (!structured && bb.given_upper_contradicted)
     throw std::invalid_argument("beta_required: the model file gives beta_req <= " + fmt(*bb.given_upper) +
@@ -144,7 +146,7 @@ BetaPart beta_required(const TSModel& model, const Settings& s, double time_left
     if (std::isfinite(bb.upper)) res.beta_required = bb.upper;
     res.beta_required_lower = bb.lower;
   }
-  res.time_s = since(t0);
+  res.time_s = since(t0) - waited;
   return res;
 }
 

@@ -289,6 +289,9 @@ bool search(RatioSearch& s, const BetaBoundSettings& st, double time_s, double s
   const long polish_evals = st.max_evaluations - global_evals;
   if ((std::isfinite(stop) || decided) && global_evals >= 1000) {
     global_stage(s, algo, global_evals / 10, time_s * 0.1, stop);
+    // Decided already? The polish costs several times the global part per evaluation (BOBYQA's
+    // own algebra in 2n+1 variables: measured on the FJRM 13 µs against 2 µs).
+    if (s.best() < stop && decided && decided(s.best())) return true;
     polish_stage(s, polish_evals / 4, time_s * 0.1 - seconds_since(t0), stop);
     if (s.best() >= stop) return false;
     if (decided && decided(s.best())) return true;
@@ -436,10 +439,13 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
   double waited = 0.0;
   auto decides = [&](const std::optional<double>& up, const std::optional<double>& given) -> std::function<bool(double)> {
     if (!settings.tolerable_beta || given) return {};
-    return [&out, &settings, &waited, up](double best) {
-      const auto asked = Clock::now();
-      const double b = settings.tolerable_beta();  // may wait for the solve: not the search's time
-      waited += seconds_since(asked);
+    return [&out, &settings, &waited, up, known = std::optional<double>{}](double best) mutable {
+      if (!known) {  // asked once; it may wait for the solve, which is not the search's time
+        const auto asked = Clock::now();
+        known = settings.tolerable_beta();
+        waited += seconds_since(asked);
+      }
+      const double b = *known;
       std::ostringstream why;
       if (std::isnan(b))
         why << "no design to judge";

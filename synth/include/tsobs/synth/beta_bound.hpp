@@ -51,9 +51,10 @@ struct BetaBoundSettings {
   double tight_relative = 1e-3;
   /// Also estimate the structured ratio ‖φ‖/‖E e‖ when the model has a mismatch (H, E).
   bool structured = true;
-  /// The β the design tolerates (β*), asked once, after the scouting round of the search whose
+  /// The β the design tolerates (β*), asked once, during the scouting round of the search whose
   /// ratio the guarantee compares with β* (the Δ ratio; the structured ratio when `structured`).
-  /// The search ends there when its verdict no longer depends on it: the attained ratio already
+  /// The search ends after the round's global part, or after its polish, as soon as its verdict
+  /// no longer depends on it: the attained ratio already
   /// exceeds β* (the guarantee is not proved, and no bound could prove it), the certified upper
   /// bound is at most β* (proved), or β* is NaN (no design to judge). More evaluations would
   /// only tighten the printed lower estimate. Not applied when the model file gives its own
@@ -102,7 +103,7 @@ struct BetaBound {
   /// mismatch claims; anything large means the model's H is wrong.
   double structured_residual = 0.0;
 
-  /// Why the decisive search ended after its scouting round (BetaBoundSettings::tolerable_beta),
+  /// Why the decisive search ended within its scouting round (BetaBoundSettings::tolerable_beta),
   /// with β*; empty when it did not.
   std::string ended_early;
   long evaluations = 0;  ///< objective evaluations, all searches
