@@ -198,6 +198,14 @@ void report_infeasibility(std::ostream& rep, const verify::InfeasibilityProof& p
       << p.covers << (p.all_designs ? "" : " (not: every P and every gain)") << "\n";
 }
 
+/// A dual certificate that verify proves only for a smaller common K than the run's bounds: no
+/// verdict (the run's own problem may be feasible), said as such.
+void report_partial_infeasibility(std::ostream& rep, const pipeline::Result& r) {
+  if (!r.infeasibility || !r.infeasibility->proved || r.infeasibility->covers_own_set) return;
+  rep << "  the run's dual point proves less than the run's problem: " << r.infeasibility->message
+      << " - a smaller set than the run's bounds, so no verdict (a tighter --tolerance gives a better dual point)\n";
+}
+
 /// The certificate's JSON (`certificate` of design and verify).
 nlohmann::json infeasibility_json(const verify::InfeasibilityProof& p) {
   return {{"kind", "farkas"},
@@ -207,6 +215,7 @@ nlohmann::json infeasibility_json(const verify::InfeasibilityProof& p) {
           {"bound_p", json_number(p.bound_p)},
           {"bound_w", json_number(p.bound_w)},
           {"bound_k_max", json_number(p.bound_k_max)},
+          {"covers_run_bounds", p.covers_own_set},
           {"margin_lower", json_number(p.margin_lower)},
           {"message", p.message}};
 }
@@ -269,13 +278,15 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
         << ") before the backend finished; not a design. The stopped point "
         << (r.point_verified ? "would verify" : "does not verify either") << " (" << cert.message << ")\n";
   }
+  if (!infeasible) report_partial_infeasibility(rep, r);
   rep << "  margin " << fmt(cert.margin, 4) << " against a rounding bound of " << fmt(cert.proof_bound, 3) << "\n";
   if (r.interval) {
     const pipeline::ObjectiveInterval& iv = *r.interval;
     rep << "Optimum: " << iv.units << "* in [" << fmt(iv.lower, 10) << ", " << fmt(iv.upper, 10)
         << "] (certified; relative width " << fmt(iv.relative_width, 3) << "): " << r.optimality
         << (r.optimality == "contradicted" ? " - the backend reported optimal, the certified bound says otherwise" : "")
-        << "\n    the upper bound holds for " << iv.covers << "\n";
+        << "\n    the upper bound holds for " << iv.covers
+        << (iv.bounded_subset ? " - a set the run did not bound: designs outside it are not covered" : "") << "\n";
   } else if (r.verified() && r.optimality == "unbounded") {
     rep << "Optimum: unbounded - the problem is homogeneous without bounds (every margin is reached by scaling P "
            "and the gains); the design above is the first point that verifies\n";
@@ -304,6 +315,8 @@ void report_design(std::ostream& rep, nlohmann::json& j, const pipeline::Result&
   j["objective_upper"] = r.interval ? json_number(r.interval->upper) : nlohmann::json(nullptr);
   j["objective_relative_width"] = r.interval ? json_number(r.interval->relative_width) : nlohmann::json(nullptr);
   j["objective_units"] = r.interval ? nlohmann::json(r.interval->units) : nlohmann::json(nullptr);
+  j["objective_upper_covers"] = r.interval ? nlohmann::json(r.interval->covers) : nlohmann::json(nullptr);
+  j["objective_upper_bounded_subset"] = r.interval ? nlohmann::json(r.interval->bounded_subset) : nlohmann::json(nullptr);
 }
 
 /// The discrete observer of a verified design (docs/design.md §12): designed for (its Euler vertex
@@ -438,6 +451,7 @@ int run_design(const DesignCommand& o) {
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
     } else if (r.outcome == pipeline::Outcome::NoDesign) {
       rep << solver.str() << "Verdict: INCONCLUSIVE - the backend returned no usable point.\n";
+      report_partial_infeasibility(rep, r);
       for (const char* k : {"alpha", "beta", "margin"}) j[k] = nullptr;
       if (!o.output.empty()) rep << "Gains file not written (" << o.output << " left untouched).\n";
     } else {
@@ -463,7 +477,8 @@ int run_design(const DesignCommand& o) {
     for (const synth::AlphaProbe& p : r.alpha_search->probes)
       probes.push_back({{"alpha", p.alpha}, {"value", json_number(p.value)}, {"slope", json_number(p.slope)},
                         {"achieved_alpha", json_number(p.achieved)}, {"feasible", p.feasible},
-                        {"refuted", p.refuted}, {"status", synth::to_string(p.status)},
+                        {"refuted", p.refuted}, {"refutation_unconfirmed", p.unconfirmed},
+                        {"status", synth::to_string(p.status)},
                         {"iterations", p.iterations}});
     j["alpha_search"] = {{"alpha_lo", json_number(r.alpha_search->alpha_lo)},
                          {"alpha_hi", json_number(r.alpha_search->alpha_hi)},

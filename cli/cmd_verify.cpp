@@ -45,6 +45,9 @@ int run_verify_certificate(const VerifyOptions& o, const TSModel& model) {
     const verify::InfeasibilityProof p = verify::prove_infeasible(model, cert);
     ok = p.proved;
     rep << (p.proved ? "Verdict: infeasible - " : "Verdict: inconclusive - ") << p.message << "\n";
+    if (p.proved && !p.covers_own_set)
+      rep << "  only for that smaller set: the certificate's own design set (its bounds) is not covered\n";
+    j["covers_certificate_bounds"] = p.covers_own_set;
     j["verdict"] = p.proved ? "infeasible" : "inconclusive";
     j["message"] = p.message;
     j["covers"] = p.covers;

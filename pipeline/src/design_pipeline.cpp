@@ -169,11 +169,28 @@ bool uses_alpha_search(const Settings& s, const std::string& backend) {
   return s.design.objective == synth::Objective::MaxAlpha && backend == "barrier";
 }
 
+/// A run without a bound on P or on the W_i (homogeneous in those directions).
+bool lifted_bounds(const synth::DesignSettings& d) { return !d.bound_p || !d.bound_w; }
+
 /// The α search; `run` becomes its design run (the margin problem at α_lo), or the run that
 /// refuted α = 0 when there is no design. Its status: Optimal when the bracket closed or the
 /// cap was reached, the stopping status otherwise (a stopped search is not a design).
 void run_alpha_search(const TSModel& model, const Settings& s, const synth::SolverSettings& solver, Result& res) {
-  synth::AlphaSearch as = synth::search_max_alpha(model, s.design, res.backend, solver);
+  // A probe counts as refuted only when verify proves its certificate on the run's own bounds:
+  // the solver's claim (t* > 0 within its gap estimate) can be wrong at a probe's loose tolerance,
+  // and a wrong refutation would close the bracket below α*.
+  synth::AlphaSearchSettings search;
+  search.confirm_refutation = [&model, &s](const synth::DesignRun& run, double alpha) {
+    Settings at = s;
+    at.design.objective = synth::Objective::Feasible;
+    at.design.alpha = alpha;
+    const std::optional<LmiCertificate> c =
+        provable_certificate(model, at, run, synth::CertificatePurpose::Infeasibility);
+    if (!c) return false;
+    const verify::InfeasibilityProof proof = verify::prove_infeasible(model, *c);
+    return proof.proved && (proof.covers_own_set || lifted_bounds(s.design));  // as certify_alpha_interval
+  };
+  synth::AlphaSearch as = synth::search_max_alpha(model, s.design, res.backend, solver, search);
   // Optimal: the bracket closed within its tolerance (or α reached its cap); a wider bracket is a
   // feasible point whose optimality the interval states.
   const bool closed = std::isfinite(as.alpha_hi) &&
@@ -211,7 +228,11 @@ void certify_alpha_interval(const TSModel& model, const Settings& s, const Gains
     std::optional<LmiCertificate> c = provable_certificate(model, sh, as.refuted, synth::CertificatePurpose::Infeasibility);
     if (!c) return;
     const verify::InfeasibilityProof proof = verify::prove_infeasible(model, *c);
-    if (!proof.proved) return;
+    // Only a proof on the run's own bounds bounds the run's α*: one for a smaller K than the
+    // run's does not. A run without bounds gets the smaller set's bound, said as such (every
+    // design would need the unbounded directions' coefficients exactly 0).
+    if (!proof.proved || !(proof.covers_own_set || lifted_bounds(s.design))) return;
+    iv.bounded_subset = !proof.covers_own_set;
     iv.upper = as.alpha_hi;
     iv.upper_by = "a dual certificate that no design exists at alpha = " + fmt(as.alpha_hi, 10) + ", re-checked by verify";
     iv.covers = proof.covers;
@@ -232,7 +253,9 @@ void decide_infeasible(const TSModel& model, const Settings& s, Result& res) {
   if (!c) return;
   const verify::InfeasibilityProof proof = verify::prove_infeasible(model, *c);
   res.infeasibility = proof;
-  if (!proof.proved) return;
+  // A proof for a smaller common K than the run's bounds excludes designs there only: the run's
+  // own problem may be feasible (a loose tolerance's dual point does this), so it is no verdict.
+  if (!proof.proved || !proof.covers_own_set) return;
   res.dual_certificate = std::move(c);
   res.verdict = verify::Verdict::Infeasible;
   res.outcome = Outcome::Decided;
@@ -285,7 +308,8 @@ std::string optimality(const Settings& s, const Result& res) {
   if (!res.verified()) return "unknown";
   // A certified interval this narrow proves the optimum to its width whatever the solver's status
   // (an α search that ended in the gray zone above α_lo, a max-β run that stalled at the optimum).
-  if (res.interval && res.interval->relative_width <= s.optimal_width) return "optimal";
+  if (res.interval && res.interval->relative_width <= s.optimal_width)
+    return res.interval->bounded_subset ? "optimal within bounds" : "optimal";
   if (s.design.objective != synth::Objective::Feasible && res.run.result.status != synth::SolveStatus::Optimal)
     return "not optimal";
   if (!res.interval) return "unknown";

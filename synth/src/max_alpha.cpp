@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 namespace tsobs::synth {
@@ -134,10 +135,11 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     if (!std::isfinite(v)) return std::max(solver.tolerance, 1e-3);
     return std::clamp(0.1 * v / std::max(1.0, v), solver.tolerance, std::max(solver.tolerance, 1e-3));
   };
-  auto probe = [&](double alpha) {
+  // tolerance: NaN, the probe's own (tolerance_at); else this one.
+  std::function<void(double, double)> probe = [&](double alpha, double tolerance) {
     fs.alpha = alpha;
     SolverSettings s = solver;
-    s.tolerance = tolerance_at(alpha);
+    s.tolerance = std::isnan(tolerance) ? tolerance_at(alpha) : tolerance;
     s.time_limit_s = std::max(1e-3, solver.time_limit_s - elapsed());
     if (solver.progress)  // the probe's solve, named by its α and counted from the search's start
       s.progress = [&, alpha, probe_no = out.probes.size() + 1](const SolveProgress& sp) {
@@ -149,8 +151,20 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     DesignRun run = solve_design(model, fs, backend, s);
     AlphaProbe p = classify(run, alpha, eps);
     if (p.feasible) p.achieved = achieved_alpha(run, alpha, eps);
+    if (p.refuted && search.confirm_refutation && !search.confirm_refutation(run, alpha)) {
+      p.refuted = false;  // not shown feasible either: an upper end for the steps, not a certificate
+      p.unconfirmed = true;
+    }
     out.probes.push_back(p);
     out.iterations += p.iterations;
+    // A refutation the check did not confirm, from a solve at a looser tolerance than the
+    // solver's: its dual point was too inexact to prove on the run's bounds (their κ multiplies
+    // its residual). Solved again at the solver's tolerance, once, before anything else.
+    if (p.unconfirmed && s.tolerance > 100.0 * solver.tolerance && elapsed() < solver.time_limit_s &&
+        static_cast<int>(out.probes.size()) < search.max_solves) {
+      probe(alpha, solver.tolerance);
+      return;
+    }
     if (p.feasible && alpha > lo) {
       lo = alpha;
       v_lo = p.value;
@@ -227,22 +241,25 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
   };
   auto out_of_time = [&] { return elapsed() >= solver.time_limit_s; };
 
-  probe(0.0);
+  probe(0.0, std::nan(""));
   if (lo < 0.0)
     out.message = hi == 0.0 ? "no design at alpha = 0: the dual point refutes every alpha >= 0"
                             : "alpha = 0 was neither feasible nor refuted (" +
                                   std::string(to_string(out.probes.back().status)) + ")";
   int tries_above = 0;  // probes above an unrefuted top end (see below)
+  constexpr int kTriesAbove = 12;
   while (lo >= 0.0) {
     const double width = search.rel_tol * std::max(lo, 1e-12);
     if (hi - lo <= width) break;  // closed: both ends classified within the tolerance
     double next;
     if (top - lo <= width) {
-      // Closed below a point that is neither feasible nor refuted (0 < v <= ε, or a stalled
-      // solve): the refuted side is just above it. Up to three probes, half the tolerance above
-      // it and then twice as far each time; the interval stays [α_lo, α_hi] (wider) or its
-      // upper end unknown when none refutes.
-      if (tries_above >= 3 || top >= hi) break;
+      // Closed below a point that is neither feasible nor refuted (0 < v <= ε, a stalled solve,
+      // or a refutation the check did not confirm: just above α* the margin t* is smaller than
+      // what the certificate's rounding and residual terms, times the bounds, allow to prove).
+      // Probes half the tolerance above it and then twice as far each time, up to 1024 times
+      // the tolerance; the interval stays [α_lo, α_hi] (wider) or its upper end unknown when
+      // none refutes.
+      if (tries_above >= kTriesAbove || top >= hi) break;
       next = top + 0.5 * width * std::pow(2.0, tries_above++);
       if (next >= hi) break;
     } else if (static_cast<int>(out.probes.size()) >= search.max_solves || out_of_time()) {
@@ -254,7 +271,7 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     } else {
       next = next_alpha(width);
     }
-    probe(next);
+    probe(next, std::nan(""));
   }
   if (lo >= 0.0) out.alpha_lo = lo;
   if (hi < kInf) out.alpha_hi = hi;

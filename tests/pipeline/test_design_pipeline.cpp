@@ -79,9 +79,39 @@ TEST_CASE("pipeline: max-alpha brackets the exact supremum with a certified inte
     CHECK(r.interval->lower < 0.7);
     CHECK(r.interval->upper >= 0.7);
     CHECK(r.interval->relative_width <= s.optimal_width);
-    CHECK(r.optimality == "optimal");
+    // Lifted bounds: the refutation is proved for designs within a common K only (every design
+    // would need the unbounded directions' coefficients exactly 0), and says so.
+    CHECK(r.interval->bounded_subset == lifted);
+    CHECK(r.optimality == (lifted ? "optimal within bounds" : "optimal"));
     REQUIRE(r.alpha_search);
     CHECK(r.alpha_search->probes.size() >= 2);
+  }
+}
+
+TEST_CASE("pipeline: no infeasible verdict below a decay rate that verifies, at any tolerance", "[unit][pipeline]") {
+  // At a loose tolerance the barrier's dual point can be far from dual feasible: verify then
+  // proves infeasibility only for a common K far below the run's bounds (measured: vanderpol at
+  // 0.9·α*, tolerance 1e-2, K ≈ 109 against 1e4). That excludes designs in a smaller set, not
+  // the run's problem, so it must not become the verdict.
+  for (const auto& [name, cond] : {std::pair<const char*, Condition>{"vanderpol", Condition::Nominal},
+                                   {"pendulum", Condition::Nominal}, {"fjrm-z2", Condition::Dmvt}}) {
+    const TSModel model = example(name);
+    pipeline::Settings s;
+    s.design.condition = cond;
+    s.design.objective = synth::Objective::MaxAlpha;
+    const pipeline::Result best = pipeline::run_design(model, s);
+    REQUIRE(best.verified());
+    const double alpha_star = best.gains->alpha;  // verified: every smaller α has a design
+    s.design.objective = synth::Objective::Feasible;
+    for (double f : {0.9, 0.99, 0.999})
+      for (double tol : {1e-2, 1e-3, 1e-4}) {
+        s.design.alpha = f * alpha_star;
+        s.solver.tolerance = tol;
+        const pipeline::Result r = pipeline::run_design(model, s);
+        INFO(name << " alpha " << s.design.alpha << " tolerance " << tol << ": " << r.message);
+        CHECK(r.verdict != verify::Verdict::Infeasible);
+        if (r.infeasibility && r.infeasibility->proved) CHECK_FALSE(r.infeasibility->covers_own_set);
+      }
   }
 }
 

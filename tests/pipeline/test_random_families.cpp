@@ -110,6 +110,10 @@ TEST_CASE("random families: max-alpha intervals contain every decay rate another
     const pipeline::Result bar = pipeline::run_design(m, s);
     INFO("model " << k << ": " << bar.message);
     REQUIRE(bar.verified());
+    REQUIRE(bar.alpha_search);
+    for (const synth::AlphaProbe& p : bar.alpha_search->probes)
+      UNSCOPED_INFO("probe alpha " << p.alpha << " value " << p.value << " feasible " << p.feasible << " refuted "
+                                   << p.refuted << " unconfirmed " << p.unconfirmed << " iterations " << p.iterations);
     REQUIRE(bar.interval);
     CHECK(verify::certify(m, *bar.gains).verdict == verify::Verdict::Verified);
     // The α each feasible probe's own point achieves (the search's floor, a generalized

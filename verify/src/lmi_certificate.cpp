@@ -361,6 +361,7 @@ InfeasibilityProof prove_infeasible(const TSModel& model, const LmiCertificate& 
   auto margin = [&](double ell) { return ell >= 0.0 ? ell / b.trace_hi * (1.0 - 4.0 * kU) : ell / b.trace_lo * (1.0 + 4.0 * kU); };
   // 1. On the certificate's own design set (the run's bounds, their multipliers used).
   out.margin_lower = margin(b.ell);
+  const bool own_proved = out.margin_lower > 0.0;
   out.excludes_margin_epsilon = out.margin_lower > -c.epsilon;
   out.bound_p = b.uses_bound_p ? c.bound_p.value_or(std::nan("")) : std::nan("");
   out.bound_w = b.uses_bound_w ? c.bound_w.value_or(std::nan("")) : std::nan("");
@@ -385,6 +386,9 @@ InfeasibilityProof prove_infeasible(const TSModel& model, const LmiCertificate& 
     }
   }
   out.proved = out.margin_lower > 0.0;
+  // On the own set: step 1 proved it (step 2's smaller K is used only when it did not), or no
+  // bound is needed at all (a superset).
+  out.covers_own_set = own_proved || (out.proved && out.all_designs);
   out.excludes_margin_epsilon = out.excludes_margin_epsilon || out.proved;
   out.covers = set_words(info, c.trace_normalisation, out.bound_p, out.bound_w);
   if (out.proved) {

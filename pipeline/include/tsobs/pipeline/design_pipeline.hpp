@@ -82,6 +82,10 @@ struct ObjectiveInterval {
   double relative_width = std::numeric_limits<double>::quiet_NaN();  ///< (upper − lower)/|upper|
   std::string upper_by;  ///< what proves the upper bound
   std::string covers;    ///< the design set the bound holds on
+  /// The upper end holds only on designs within a common bound K that the run itself did not
+  /// impose (bounds lifted: no bound on every design could be proved); `covers` names that set.
+  /// The optimality word is then "optimal within bounds" at most.
+  bool bounded_subset = false;
 };
 
 struct Timings {
@@ -148,7 +152,8 @@ struct Result {
   std::optional<verify::InfeasibilityProof> infeasibility;
   /// The certified interval of the optimum (verified designs whose run has a dual point).
   std::optional<ObjectiveInterval> interval;
-  /// "optimal" (interval width <= Settings::optimal_width), "not optimal" (the backend stopped
+  /// "optimal" (interval width <= Settings::optimal_width), "optimal within bounds" (as narrow, the
+  /// upper end on a bounded subset only: ObjectiveInterval::bounded_subset), "not optimal" (the backend stopped
   /// short, or the interval is wider), "contradicted" (the backend reported optimal and the
   /// interval is wider than 1e-3: far beyond any backend's tolerance), "unknown" (no interval),
   /// "unbounded" (a homogeneous problem: every margin is reached by scaling).

@@ -13,6 +13,7 @@
 #include "tsobs/model/ts_model.hpp"
 #include "tsobs/synth/design.hpp"
 
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -26,6 +27,11 @@ struct AlphaSearchSettings {
   double rel_tol = 1e-6;
   /// At most this many solves (each one margin problem).
   int max_solves = 40;
+  /// A rigorous check of a refutation (the pipeline's: verify proves the probe's dual certificate
+  /// on the run's own bounds). A probe the solver calls refuted counts as refuted only when this
+  /// confirms it; otherwise it is only "not shown feasible" (AlphaProbe::unconfirmed). Empty: the
+  /// solver's claim (t* − gap > ε with a dual point) is taken as it is.
+  std::function<bool(const DesignRun& run, double alpha)> confirm_refutation;
   void validate() const;
 };
 
@@ -40,6 +46,9 @@ struct AlphaProbe {
   /// search steps no lower than this.
   double achieved = std::numeric_limits<double>::quiet_NaN();
   bool refuted = false;   ///< v(α) > 0 with a dual point (a certificate candidate), or phase 1 Infeasible
+  /// The solver claimed a refutation that AlphaSearchSettings::confirm_refutation did not confirm
+  /// (refuted is then false).
+  bool unconfirmed = false;
   SolveStatus status = SolveStatus::NotRun;
   int iterations = 0;
 };

@@ -59,6 +59,10 @@ struct InfeasibilityProof {
   /// no bound needed at all.
   double bound_k_max = 0.0;
   bool all_designs = false;  ///< no bound on P or W_i needed (beyond the normalisation)
+  /// The claim holds on the certificate's own design set (its bound_p, bound_w: the run's), or on
+  /// a larger one. False when it is proved only for a smaller common K: then no design exists in
+  /// that smaller set, but the run's own problem is not shown infeasible.
+  bool covers_own_set = false;
   std::string covers;        ///< the design set, in words
 };
 InfeasibilityProof prove_infeasible(const TSModel& model, const LmiCertificate& cert);
