@@ -97,14 +97,36 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
       reason = "the parameter is 0: no relative change";
       return;
     }
+    // The whole range first (a parameter the proof does not depend on: one proof). Then on the
+    // grid of multiples of max_relative·2^-steps, as a bisection of [0, max_relative] would be,
+    // but upwards from the finest step: doubling until a change is not proved, then bisecting
+    // that octave. A design at its optimum (max-beta, max-alpha) usually holds no finite
+    // change: two proofs per direction instead of steps + 1. At worst 2·steps + 1; with a
+    // proved set that is an interval, the same ends as the bisection.
     if (proved(name, value * (1.0 + dir * hi), why)) {
       end = hi;
       at_limit = true;
       return;
     }
     std::string first_fail = why;
-    for (int k = 0; k < s.bisection_steps && elapsed() <= s.time_limit_s; ++k) {
-      const double mid = 0.5 * (lo + hi);
+    const double step = s.max_relative * std::ldexp(1.0, -s.bisection_steps);
+    double x = step;
+    while (x < s.max_relative) {
+      if (elapsed() > s.time_limit_s) {
+        timed_out = true;
+        break;
+      }
+      std::string w;
+      if (!proved(name, value * (1.0 + dir * x), w)) {
+        hi = x;
+        first_fail = w;
+        break;
+      }
+      lo = x;
+      x *= 2.0;  // max_relative = step·2^steps: x reaches it exactly, already shown not proved
+    }
+    while (hi - lo > 1.5 * step && elapsed() <= s.time_limit_s) {
+      const double mid = 0.5 * (lo + hi);  // a multiple of step: lo and hi are, and differ by 2^k steps
       std::string w;
       if (proved(name, value * (1.0 + dir * mid), w)) {
         lo = mid;

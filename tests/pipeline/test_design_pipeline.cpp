@@ -242,15 +242,30 @@ TEST_CASE("pipeline: the robustness margins do not depend on the thread count", 
       CHECK(p.up == q.up);
       CHECK(p.down_reason == q.down_reason);
       CHECK(p.up_reason == q.up_reason);
-      // Each end shown was itself re-proved (robustness.hpp): check one directly.
-      if (p.up > 0.0)
-        CHECK(verify::certify(with_parameter(model, p.name, p.value * (1.0 + p.up)), *r.gains,
-                              [] {
-                                verify::CertifySettings o;
-                                o.other_model = true;
-                                return o;
-                              }())
-                  .verdict == verify::Verdict::Verified);
+      // The ends a plain bisection of [0, max_relative] finds (the search's grid is that one's),
+      // computed here with with_parameter and a full certify of each point.
+      verify::CertifySettings other;
+      other.other_model = true;
+      auto proved_at = [&](double rel) {
+        try {
+          return verify::certify(with_parameter(model, p.name, p.value * (1.0 + rel)), *r.gains, other).verdict ==
+                 verify::Verdict::Verified;
+        } catch (const std::invalid_argument&) {  // the model cannot be rebuilt there (an inertia of 0)
+          return false;
+        }
+      };
+      for (const int dir : {-1, +1}) {
+        double lo = 0.0, hi = one.max_relative;
+        if (proved_at(dir * hi)) {
+          lo = hi;
+        } else {
+          for (int k = 0; k < one.bisection_steps; ++k) {
+            const double mid = 0.5 * (lo + hi);
+            (proved_at(dir * mid) ? lo : hi) = mid;
+          }
+        }
+        CHECK((dir < 0 ? p.down : p.up) == lo);
+      }
     }
   }
 }

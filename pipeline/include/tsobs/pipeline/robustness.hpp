@@ -7,8 +7,10 @@
 // block of the condition at the perturbed rules (or Jacobian vertices), with the same P and G_i
 // — and, when the design's guarantee covered the observer, it still does with the rebuilt
 // model's own certified numbers (its β bound, its Jacobian box, its premises' measurability).
-// The search is a bisection on the relative change from 0 to max_relative in each direction; each
-// reported end is a value that was itself re-proved. Values in between are not each proved:
+// The search runs on the grid of max_relative·2^-bisection_steps in each direction: the whole
+// range, then doubling up from the finest step until a change is not proved, then a bisection of
+// that octave (the ends a bisection of [0, max_relative] finds); each reported end is a value
+// that was itself re-proved. Values in between are not each proved:
 // the set of proved values is not shown to be an interval.
 
 #include "tsobs/model/gains_file.hpp"
@@ -23,7 +25,7 @@ namespace tsobs::pipeline {
 struct RobustnessSettings {
   /// Largest relative change searched in each direction, in (0, 1]: 1 = down to 0 and up to twice.
   double max_relative = 1.0;
-  /// Bisection steps per direction: the ends are found to max_relative·2^-steps.
+  /// Grid steps per direction: the ends are found to max_relative·2^-steps.
   int bisection_steps = 10;
   /// Wall-clock budget for all parameters [s]; what is left unsearched is reported as such.
   double time_limit_s = 30.0;
