@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <deque>
 #include <exception>
 #include <mutex>
 #include <optional>
@@ -43,21 +45,39 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
     own.random_combinations = 0;
     out.observer = verify::certify(model, gains, own).covers_observer;
   }
-  // The model rebuilds run one at a time: a plant file's goes through GiNaC, which is not
-  // thread-safe (its reference counts and shared constants). The rebuilt model is numbers only,
-  // so its re-proof runs on any thread.
-  std::mutex rebuild;
+  // The model rebuilds all run on the calling thread, one at a time: a plant file's goes through
+  // GiNaC, CLN and MPFR, which are not thread-safe (reference counts, shared constants) and keep
+  // thread-local caches that a worker thread would leave behind when it ends. The searches run
+  // on worker threads and send their rebuilds here; a rebuilt model is numbers only, so its
+  // re-proof runs on the worker.
+  struct Rebuild {
+    std::string name;
+    double value = 0.0;
+    std::optional<TSModel> model;
+    std::exception_ptr error;
+    bool done = false;
+  };
+  std::mutex queue_lock;
+  std::condition_variable queue_cv;
+  std::deque<Rebuild*> queue;
+  bool served = false;  // the calling thread serves the queue (more than one worker)
+  auto rebuild = [&](const std::string& name, double value) -> TSModel {
+    if (!served) return with_parameter(model, name, value);
+    Rebuild r{name, value, std::nullopt, nullptr, false};
+    std::unique_lock<std::mutex> lock(queue_lock);
+    queue.push_back(&r);
+    queue_cv.notify_all();
+    queue_cv.wait(lock, [&] { return r.done; });
+    if (r.error) std::rethrow_exception(r.error);
+    return std::move(*r.model);
+  };
   std::atomic<int> proofs{0};
   // Whether the design is proved with parameter `name` at `value`; `why` says why not.
   auto proved = [&](const std::string& name, double value, std::string& why) {
     ++proofs;
     try {
-      std::optional<TSModel> m;
-      {
-        const std::lock_guard<std::mutex> lock(rebuild);
-        m = with_parameter(model, name, value);
-      }
-      const verify::Certificate c = verify::certify(*m, gains, cs);
+      const TSModel m = rebuild(name, value);
+      const verify::Certificate c = verify::certify(m, gains, cs);
       if (c.verdict != verify::Verdict::Verified) {
         why = "the LMI is not proved (" + std::string(verify::to_string(c.verdict)) + ")";
         return false;
@@ -159,10 +179,38 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
       }
     }
   };
-  std::vector<std::thread> pool;
-  for (std::size_t w = 1; w < workers; ++w) pool.emplace_back(work);
-  work();
-  for (std::thread& th : pool) th.join();
+  if (workers <= 1) {
+    work();
+  } else {
+    served = true;
+    std::size_t running = workers;
+    std::vector<std::thread> pool;
+    for (std::size_t w = 0; w < workers; ++w)
+      pool.emplace_back([&] {
+        work();
+        const std::lock_guard<std::mutex> lock(queue_lock);
+        --running;
+        queue_cv.notify_all();
+      });
+    std::unique_lock<std::mutex> lock(queue_lock);
+    for (;;) {
+      queue_cv.wait(lock, [&] { return !queue.empty() || running == 0; });
+      if (queue.empty()) break;  // every worker has finished
+      Rebuild* r = queue.front();
+      queue.pop_front();
+      lock.unlock();
+      try {
+        r->model = with_parameter(model, r->name, r->value);
+      } catch (...) {
+        r->error = std::current_exception();
+      }
+      lock.lock();
+      r->done = true;
+      queue_cv.notify_all();
+    }
+    lock.unlock();
+    for (std::thread& th : pool) th.join();
+  }
   if (failure) std::rethrow_exception(failure);
   out.complete = !timed_out;
   out.proofs = proofs;
