@@ -5,8 +5,10 @@
 // exported problem, and the structured lipschitz max-beta family of build_formulation with solve
 // times (r = 16, 64; 256 and 1024 are in the hidden [barrier-timing] case).
 #include "random_models.hpp"
+#include "tsobs/model/model_file.hpp"
 #include "tsobs/synth/backend.hpp"
 #include "tsobs/synth/barrier.hpp"
+#include "tsobs/synth/design.hpp"
 #include "tsobs/synth/conditions.hpp"
 #include "reference_solvers.hpp"
 #include "tsobs/synth/sdpa.hpp"
@@ -913,4 +915,29 @@ TEST_CASE("barrier: progress is reported once per outer iteration, in order", "[
   CHECK(seen.back().iteration <= r.iterations);
   // The last report is of the returned point: its objective is the result's (same cᵀx).
   CHECK(seen.back().objective == r.objective);
+}
+
+TEST_CASE("barrier: a primal-dual stall far from the tolerance restarts primal-dual from a centred start",
+          "[unit][barrier]") {
+  // The FJRM z2 dmvt margin problem at alpha = 0 (P, W_i pushed to their bounds 1e4 from P = 2I):
+  // the first primal-dual run stalls with a dual residual its short dual steps cannot reduce.
+  // The restart (driver.cpp follow) ends with a dual point, which the alpha search needs for its
+  // slope; the primal method, the last fallback, gives none.
+  const tsobs::TSModel m = tsobs::load_model_file(std::string(TSOBS_SOURCE_DIR) + "/examples/fjrm-z2.json");
+  DesignSettings d;
+  d.condition = Condition::Dmvt;
+  d.objective = Objective::Feasible;
+  SolverSettings pd;
+  const DesignRun a = solve_design(m, d, "barrier", pd);
+  INFO(a.result.message);
+  REQUIRE(a.result.status == SolveStatus::Optimal);
+  CHECK_FALSE(a.result.dual.empty());
+  // The same optimum as the primal method's: both stop within the tolerance 1e-8 of the optimum
+  // relative to max(1, |t*|) (the primal-dual estimate within 100 times that, path.hpp); 1e-5
+  // leaves room for both.
+  SolverSettings primal;
+  set_algorithm(primal, "barrier", "primal");
+  const DesignRun b = solve_design(m, d, "barrier", primal);
+  REQUIRE(b.result.status == SolveStatus::Optimal);
+  CHECK(std::abs(a.objective - b.objective) <= 1e-5 * std::max(1.0, std::abs(b.objective)));
 }

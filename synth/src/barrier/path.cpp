@@ -229,6 +229,23 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
   }
 }
 
+int precenter(Barrier& bar, const IProblem& ip, Run& run, int max_steps, const char* phase) {
+  const double t = initial_t(bar, ip);
+  int taken = 0;
+  while (taken < max_steps && !limit_reached(run)) {
+    double lambda2 = 0.0, step = 0.0;
+    const StepOutcome so = bar.newton_step(t, lambda2, step);
+    if (run.settings.verbose)
+      std::fprintf(stderr, "barrier %s (centring before the restart):   t = %.3e  lambda^2 = %.3e  step = %.3e\n", phase,
+                   t, lambda2, step);
+    if (so != StepOutcome::Stepped) break;
+    ++run.iterations;
+    ++taken;
+    if (lambda2 < 1.0) break;
+  }
+  return taken;
+}
+
 PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
                           const AfterCenter& after_center, const char* phase) {
   PathReport rep;

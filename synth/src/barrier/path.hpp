@@ -123,4 +123,11 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
 PathReport follow_path_pd(Barrier& bar, const IProblem& ip, Run& run, const StopAfterStep& stop_after_step,
                           const AfterCenter& after_center, const char* phase);
 
+/// Damped Newton steps of the primal method at the start's t (initial_t) towards that point of
+/// the central path: at most `max_steps`, fewer when the Newton decrement² falls below 1 or a
+/// step is not taken; counted as iterations. What the primal–dual restart after a stall starts
+/// from: the dual it then sets, μ·S⁻¹, has a far smaller residual than at a point that is not
+/// centred. Returns the steps taken.
+int precenter(Barrier& bar, const IProblem& ip, Run& run, int max_steps, const char* phase);
+
 }  // namespace tsobs::synth::barrier
