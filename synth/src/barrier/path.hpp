@@ -103,8 +103,8 @@ PathReport follow_path(Barrier& bar, const IProblem& ip, Run& run, const StopAft
 /// relative residual test is not enough: with P or the gains near 1e4 a small relative residual
 /// still moves the claimed optimum far beyond the tolerance.
 /// The run reports Stalled when neither the gap nor ‖r‖∞ has dropped by 10 % in
-/// BarrierOptions::stall_iterations iterations, or the steps vanish; the backend then finishes
-/// with the primal method.
+/// BarrierOptions::stall_iterations iterations, or the steps vanish; the backend then runs it once
+/// more from a centred start (precenter) and, if that stalls too, finishes with the primal method.
 ///
 /// Step collapse. When the affine direction can go less than BarrierOptions::collapse of the way
 /// to the boundary, it is recomputed from the factor of B + δI, δ = damping·max_j B_jj (the
