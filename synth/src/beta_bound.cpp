@@ -451,7 +451,8 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
         why << "no design to judge";
       else if (best > b)
         why << "its attained ratio " << fmt(best) << " already exceeds beta* = " << fmt(b)
-            << ", so the guarantee is not proved whatever the bound";
+            << ": the domain's own mismatch is larger than the design tolerates, so no better bound could prove "
+               "the guarantee";
       else if (up && *up <= b)
         why << "the certified upper bound " << fmt(*up) << " is already at most beta* = " << fmt(b)
             << ", so the guarantee holds whatever the estimate";
