@@ -117,6 +117,7 @@ BetaPart beta_required(const TSModel& model, const Settings& s, double time_left
   // The search gets what is left of the time limit: stopping it early weakens the lower
   // estimate, never the certified upper bound.
   bs.time_limit_s = std::max(1e-3, std::min(bs.time_limit_s, time_left));
+  bs.deadline = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_left));
   if (!s.full_beta_search) bs.tolerable_beta = std::move(tolerable_beta);
   bs.validate();
   const auto tc = Clock::now();

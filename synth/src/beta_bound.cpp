@@ -283,22 +283,34 @@ void polish_stage(RatioSearch& s, long evals, double time_s, double stop) {
 /// Returns whether `decided` ended it.
 bool search(RatioSearch& s, const BetaBoundSettings& st, double time_s, double stop,
             const std::function<bool(double)>& decided = {}) {
-  const auto t0 = Clock::now();
+  auto t0 = Clock::now();
   const nlopt::algorithm algo = parse_search(st.algorithm);
   const int global_evals = std::max(1, static_cast<int>(std::lround((1.0 - st.polish_fraction) * st.max_evaluations)));
   const long polish_evals = st.max_evaluations - global_evals;
+  // decided() may wait for the solve's β*: that wait is not the search's time (t0 moves past it).
+  auto decides = [&] {
+    const auto before = Clock::now();
+    const bool d = decided(s.best());
+    t0 += Clock::now() - before;
+    return d;
+  };
+  // A stage's time: what it asks for, at most what is left until the deadline.
+  auto within = [&](double want) {
+    if (!st.deadline) return want;
+    return std::min(want, std::chrono::duration<double>(*st.deadline - Clock::now()).count());
+  };
   if ((std::isfinite(stop) || decided) && global_evals >= 1000) {
-    global_stage(s, algo, global_evals / 10, time_s * 0.1, stop);
+    global_stage(s, algo, global_evals / 10, within(time_s * 0.1), stop);
     // Decided already? The polish costs several times the global part per evaluation (BOBYQA's
     // own algebra in 2n+1 variables: measured on the FJRM 13 µs against 2 µs).
-    if (s.best() < stop && decided && decided(s.best())) return true;
-    polish_stage(s, polish_evals / 4, time_s * 0.1 - seconds_since(t0), stop);
+    if (s.best() < stop && decided && decides()) return true;
+    polish_stage(s, polish_evals / 4, within(time_s * 0.1 - seconds_since(t0)), stop);
     if (s.best() >= stop) return false;
-    if (decided && decided(s.best())) return true;
+    if (decided && decides()) return true;
   }
   global_stage(s, algo, static_cast<int>(std::max<long>(1, st.max_evaluations - polish_evals - s.evaluations())),
-               std::max(1e-3, time_s * (1.0 - st.polish_fraction) - seconds_since(t0)), stop);
-  polish_stage(s, st.max_evaluations - s.evaluations(), time_s - seconds_since(t0), stop);
+               std::max(1e-3, within(time_s * (1.0 - st.polish_fraction) - seconds_since(t0))), stop);
+  polish_stage(s, st.max_evaluations - s.evaluations(), within(time_s - seconds_since(t0)), stop);
   return false;
 }
 
@@ -479,7 +491,7 @@ BetaBound compute_beta_bound(const TSModel& model, const BetaBoundSettings& sett
   }
   if (structured) {
     RatioSearch ss(model, Ratio::Structured, settings.min_step);
-    search(ss, settings, std::max(1e-3, settings.time_limit_s - seconds_since(t0)),
+    search(ss, settings, std::max(1e-3, settings.time_limit_s - (seconds_since(t0) - waited)),
            out.given_structured ? std::numeric_limits<double>::infinity() : stop_at(out.structured_upper),
            decides(out.structured_upper, out.given_structured));
     out.evaluations += ss.evaluations();

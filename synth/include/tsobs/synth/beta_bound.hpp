@@ -16,6 +16,7 @@
 
 #include "tsobs/model/ts_model.hpp"
 
+#include <chrono>
 #include <functional>
 #include <limits>
 #include <optional>
@@ -62,6 +63,10 @@ struct BetaBoundSettings {
   /// round). Empty (the default): the whole search. The answer must not depend on timing (the
   /// pipeline passes the solve's result, waited for), or the search is not reproducible.
   std::function<double()> tolerable_beta;
+  /// Wall-clock end of the whole computation, waits for tolerable_beta included (the run's time
+  /// limit): every stage stops there, whatever is left of time_limit_s, which counts the
+  /// search's own time only. Empty: time_limit_s alone.
+  std::optional<std::chrono::steady_clock::time_point> deadline;
   /// Throws std::invalid_argument naming the field (non-positive, NaN, out of range, unknown).
   void validate() const;
 };
