@@ -43,6 +43,7 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
   {
     verify::CertifySettings own = certify;
     own.random_combinations = 0;
+    own.verdict_only = true;  // only its guarantee is read
     out.observer = verify::certify(model, gains, own).covers_observer;
   }
   // The model rebuilds all run on the calling thread, one at a time: a plant file's goes through
