@@ -241,16 +241,16 @@ TEST_CASE("beta bound: tolerable_beta ends the search after its scouting round o
   const BetaBound full = compute_beta_bound(m, delta);  // the default search, no β* to compare with
   CHECK(full.ended_early.empty());
   int asked = 0;
-  auto with = [&](double beta_star) {
-    BetaBoundSettings s = delta;
+  // The search on `model` with `s`, told β* (counting how often it asks).
+  auto with = [&](double beta_star, const TSModel& model, BetaBoundSettings s) {
     s.tolerable_beta = [&asked, beta_star] {
       ++asked;
       return beta_star;
     };
-    return compute_beta_bound(m, s);
+    return compute_beta_bound(model, s);
   };
   SECTION("beta* below the attained ratio: not proved whatever the bound") {
-    const BetaBound b = with(0.1);
+    const BetaBound b = with(0.1, m, delta);
     CHECK(asked == 1);
     CHECK_THAT(b.ended_early, Contains("exceeds beta*"));
     CHECK(b.lower > 0.1);
@@ -259,19 +259,19 @@ TEST_CASE("beta bound: tolerable_beta ends the search after its scouting round o
     CHECK(b.upper == full.upper);  // the certified bound does not depend on the search
   }
   SECTION("beta* at least the certified bound: proved whatever the estimate") {
-    const BetaBound b = with(2.0 * upper);
+    const BetaBound b = with(2.0 * upper, m, delta);
     CHECK(asked == 1);
     CHECK_THAT(b.ended_early, Contains("certified upper bound"));
     CHECK(b.evaluations < full.evaluations);
   }
   SECTION("no design (NaN)") {
-    const BetaBound b = with(std::numeric_limits<double>::quiet_NaN());
+    const BetaBound b = with(std::numeric_limits<double>::quiet_NaN(), m, delta);
     CHECK_THAT(b.ended_early, Contains("no design"));
   }
   SECTION("beta* between the estimate and the bound: the whole search, exactly as without it") {
     // The scouting round ends about 1.4e-3 below the closed form (measured 444.979 of 445.601);
     // 1e-4 below the bound lies between, and the default search stops within 1e-3 of it.
-    const BetaBound b = with(upper * (1.0 - 1e-4));
+    const BetaBound b = with(upper * (1.0 - 1e-4), m, delta);
     CHECK(asked == 1);
     CHECK(b.ended_early.empty());
     CHECK(b.lower == full.lower);
@@ -280,23 +280,14 @@ TEST_CASE("beta bound: tolerable_beta ends the search after its scouting round o
   SECTION("a bound the model file gives is searched in full (the search must try to contradict it)") {
     TSModel given = m;
     given.beta_required_upper_from = Provenance::Given;
-    BetaBoundSettings s = delta;
-    s.tolerable_beta = [&asked] {
-      ++asked;
-      return 0.1;
-    };
-    const BetaBound b = compute_beta_bound(given, s);
+    const BetaBound b = with(0.1, given, delta);
     CHECK(asked == 0);
     CHECK(b.ended_early.empty());
   }
   SECTION("too small a budget has no scouting round: nothing is asked") {
     BetaBoundSettings s = delta;
     s.max_evaluations = 1000;  // a global share of 800 < 1000
-    s.tolerable_beta = [&asked] {
-      ++asked;
-      return 0.1;
-    };
-    const BetaBound b = compute_beta_bound(m, s);
+    const BetaBound b = with(0.1, m, s);
     CHECK(asked == 0);
     CHECK(b.ended_early.empty());
   }

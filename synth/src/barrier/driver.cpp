@@ -232,7 +232,7 @@ class Solve {
     // First the primal–dual method again, from the start point moved towards the central path
     // by a few primal Newton steps: its stall is typically a dual residual that the start's
     // μ·S⁻¹ left large and short dual steps could not reduce. Measured on the FJRM z2 dmvt
-    // margin problem at α = 0: 37 stalled iterations, then 10 centring steps and 22
+    // margin problem at α = 0: 37 stalled iterations, then 10 centring steps and 20
     // primal–dual iterations with a dual point, against 91 of the primal method without one.
     if (!bar.set_point(start)) return rep;
     const int centred = precenter(bar, ip, run_, kRestartCentring, phase);
