@@ -17,6 +17,12 @@ option(TSOBS_BUILD_TESTS "Build the Catch2 test suite (needs TSOBS_BUILD_CLI)" $
 option(TSOBS_BUILD_BENCHMARKS "Build the solve-time benchmark (needs TSOBS_BUILD_CLI)" ${PROJECT_IS_TOP_LEVEL})
 option(TSOBS_INSTALL "Generate the install rules and the CMake package (tsobsConfig.cmake)" ${PROJECT_IS_TOP_LEVEL})
 option(TSOBS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Link the static archives of GiNaC, CLN and CHOLMOD that Debian ships (cmake/FindGiNaC.cmake,
+# FindSuiteSparse.cmake): `tsobs --version` took 10.0 ms with the shared libraries and 7.6 ms
+# with the archives, Ipopt still linked, medians of 150 alternating runs (docs/design.md §9).
+# Only tsobs's own build: a parent project (add_subdirectory) or a package consumer keeps the
+# shared libraries unless it sets the option.
+option(TSOBS_STATIC_DEPS "Link GiNaC, CLN and CHOLMOD from their static archives where Debian has them" ${PROJECT_IS_TOP_LEVEL})
 option(TSOBS_NATIVE_ARCH "Compile for the CPU of the build machine (-march=native); OFF: a portable x86-64 binary" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -98,6 +104,13 @@ set(TSOBS_EIGEN_MAX_ALIGN_BYTES 64)
 set(TSOBS_EIGEN_MAX_STATIC_ALIGN_BYTES 16)
 target_compile_definitions(tsobs_eigen_abi INTERFACE EIGEN_MAX_ALIGN_BYTES=${TSOBS_EIGEN_MAX_ALIGN_BYTES}
                                                      EIGEN_MAX_STATIC_ALIGN_BYTES=${TSOBS_EIGEN_MAX_STATIC_ALIGN_BYTES})
+
+# The build id (synth/src/plugin_abi.hpp): made once per build tree and kept in its cache, so the
+# ipopt plugin is accepted by the programs of the build that made it and by no other.
+if(NOT TSOBS_BUILD_ID)
+  string(RANDOM LENGTH 16 ALPHABET 0123456789abcdef _tsobs_build_id)
+  set(TSOBS_BUILD_ID "${PROJECT_VERSION}-${_tsobs_build_id}" CACHE INTERNAL "Build id of this build tree (the ipopt plugin's check)")
+endif()
 
 add_subdirectory(model)
 add_subdirectory(synth)

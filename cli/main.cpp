@@ -1,6 +1,7 @@
 // tsobs: LMI-based observer synthesis for Takagi–Sugeno fuzzy models.
 #include "commands.hpp"
 
+#include "tsobs/synth/backend.hpp"
 #include "tsobs/verify/simulate.hpp"
 
 #include <filesystem>
@@ -113,6 +114,9 @@ int main(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {  // bad input: thrown as invalid_argument, naming its field
       std::cerr << "tsobs " << sub->get_name() << ": error: " << e.what() << "\n";
       return kExitBadInput;
+    } catch (const tsobs::synth::BackendUnavailable& e) {  // an installation problem, named as such
+      std::cerr << "tsobs " << sub->get_name() << ": error: " << e.what() << "\n";
+      return kExitInternal;
     } catch (const std::bad_alloc&) {
       std::cerr << "tsobs " << sub->get_name() << ": internal error: out of memory\n";
       return kExitInternal;

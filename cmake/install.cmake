@@ -1,7 +1,8 @@
 # Install rules and the CMake package (README "Using tsobs from CMake", docs/design.md §9):
 #   cmake --install build --prefix P
-# gives P/bin/tsobs, the static libraries in P/lib, the public headers in P/include/tsobs/<module>/
-# and P/lib/cmake/tsobs/ with tsobsConfig.cmake, tsobsConfigVersion.cmake, the exported targets
+# gives P/bin/tsobs, the ipopt plugin in P/lib/tsobs, the static libraries in P/lib, the public
+# headers in P/include/tsobs/<module>/ and P/lib/cmake/tsobs/ with tsobsConfig.cmake,
+# tsobsConfigVersion.cmake, the exported targets
 # tsobs::model, ::synth, ::verify, ::codegen, ::pipeline, ::eigen_abi and the Find modules of the
 # dependencies that ship no CMake config of their own (Debian 12: Ipopt, SuiteSparse, GiNaC, MPFI).
 include(CMakePackageConfigHelpers)  # GNUInstallDirs: in the top-level CMakeLists.txt
@@ -20,6 +21,9 @@ endforeach()
 if(TSOBS_BUILD_CLI)
   install(TARGETS tsobs RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
+# The ipopt plugin (synth/src/plugin_abi.hpp) in <libdir>/tsobs, where bin/tsobs looks for it
+# relative to itself; not an exported target (nothing links it).
+install(TARGETS tsobs_ipopt LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/tsobs)
 
 if(TSOBS_NATIVE_ARCH AND TSOBS_HAVE_MARCH_NATIVE)
   set(TSOBS_PACKAGE_NATIVE_ARCH ON)

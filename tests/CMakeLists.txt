@@ -38,6 +38,11 @@ if(TARGET test_pipeline)
   target_link_libraries(test_pipeline PRIVATE tsobs_reference)
 endif()
 
+# A plugin of another build (a foreign build id) for tests/cli/plugin.sh, which finds it here.
+add_library(tsobs_test_foreign_plugin MODULE ${CMAKE_CURRENT_SOURCE_DIR}/plugin/foreign_plugin.cpp)
+set_target_properties(tsobs_test_foreign_plugin PROPERTIES OUTPUT_NAME tsobs_ipopt CXX_VISIBILITY_PRESET hidden
+                      LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/foreign-plugin)
+
 # Command-line tests run the real binary (bad input, exit codes, end-to-end runs).
 file(GLOB _cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
 foreach(t ${_cli_tests})

@@ -3,7 +3,7 @@
 #include "tsobs/synth/backend.hpp"
 
 namespace tsobs::synth {
-std::unique_ptr<Backend> make_ipopt_backend();    // ipopt_backend.cpp
+// ipopt: a plugin (plugin_abi.hpp, ipopt/ipopt_backend.cpp), loaded by backend.cpp.
 std::unique_ptr<Backend> make_nlopt_backend();    // nlopt_backend.cpp
 std::unique_ptr<Backend> make_barrier_backend();  // barrier_backend.cpp
 }  // namespace tsobs::synth

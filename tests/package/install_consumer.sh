@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The installed package (issue 19 item 5, README "Using tsobs from CMake"): from the libraries
 # the main build already made,
-#  1. cmake --install into a temporary prefix gives the program, the static libraries, the public
-#     headers (and no private one) and lib/cmake/tsobs/ with the config, the version file, the
-#     exported targets and the Find modules;
+#  1. cmake --install into a temporary prefix gives the program and the ipopt plugin it loads,
+#     the static libraries, the public headers (and no private one) and lib/cmake/tsobs/ with the
+#     config, the version file, the exported targets and the Find modules;
 #  2. the Eigen guard of tsobs/model/eigen_abi.hpp: a file that includes a tsobs header without
 #     the Eigen ABI definitions does not compile (generic and -march=native), with them it does;
 #  3. the consumer (tests/package/consumer, find_package(tsobs REQUIRED), links tsobs::pipeline)
@@ -39,6 +39,13 @@ check "nothing of the build or source tree in the exported targets" lacks_file "
 check "... (source tree)" lacks_file "$SRC/" "$PKG"/tsobsTargets*.cmake
 version=$("$PREFIX/bin/tsobs" --version 2>&1)
 check "installed bin/tsobs runs ($version)" grep -q '^tsobs ' <<<"$version"
+# The ipopt plugin (synth/src/plugin_abi.hpp): installed in lib/tsobs, where bin/tsobs looks for it
+# next to itself; explicitly (TSOBS_PLUGIN_DIR) it is accepted as this build's.
+check "installed lib/tsobs/libtsobs_ipopt.so" [ -f "$PREFIX/lib/tsobs/libtsobs_ipopt.so" ]
+out=$("$PREFIX/bin/tsobs" design "$SRC/examples/two-rule.json" -c nominal --backend ipopt 2>&1)
+check "installed bin/tsobs designs with --backend ipopt" grep -q "Verdict: verified" <<<"$out"
+out=$(TSOBS_PLUGIN_DIR=$PREFIX/lib/tsobs "$PREFIX/bin/tsobs" design "$SRC/examples/two-rule.json" -c nominal --backend ipopt 2>&1)
+check "... with TSOBS_PLUGIN_DIR=PREFIX/lib/tsobs (the installed plugin is this build's)" grep -q "Verdict: verified" <<<"$out"
 
 # 2. The Eigen guard, on the installed headers.
 EIGEN_CFLAGS=$(pkg-config --cflags eigen3)

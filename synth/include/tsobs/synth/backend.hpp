@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -242,7 +243,15 @@ class Backend {
   virtual SolveResult solve(const Problem& problem, const SolverSettings& settings) = 0;
 };
 
-/// "ipopt", "nlopt", "barrier". Throws std::invalid_argument for an unknown name.
+/// make_backend's error for a backend that exists but cannot run here: ipopt's plugin is missing,
+/// not a library, or of another build (the message names every file tried). Not bad input, so
+/// not std::invalid_argument (the CLI's exit 2); the CLI reports it as an error with exit 3.
+struct BackendUnavailable : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// "ipopt", "nlopt", "barrier". Throws std::invalid_argument for an unknown name and
+/// BackendUnavailable when ipopt's plugin cannot be loaded.
 std::unique_ptr<Backend> make_backend(const std::string& name);
 std::vector<std::string> backend_names();
 

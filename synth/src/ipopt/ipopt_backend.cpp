@@ -22,7 +22,8 @@
 // better than adaptive on this formulation (IpoptOptions::mu_strategy; the measurements are at
 // mu_strategy_name).
 
-#include "backends.hpp"
+#include "../backends.hpp"
+#include "../plugin_abi.hpp"
 #include "tsobs/synth/lmi.hpp"
 
 #include <IpIpoptApplication.hpp>
@@ -107,8 +108,13 @@ const char* status_name(Ipopt::ApplicationReturnStatus s) {
 class SingleThreadedOpenMp {
  public:
   SingleThreadedOpenMp() {
-    set_ = reinterpret_cast<void (*)(int)>(dlsym(RTLD_DEFAULT, "omp_set_num_threads"));
-    auto get = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "omp_get_max_threads"));
+    // This code is a plugin loaded RTLD_LOCAL (backend.cpp): MUMPS's libgomp is then not in the
+    // global scope unless the program loaded it as well, so look it up by name too.
+    void* scope = RTLD_DEFAULT;
+    if (!dlsym(scope, "omp_set_num_threads")) scope = gomp_ = dlopen("libgomp.so.1", RTLD_LAZY | RTLD_NOLOAD);
+    if (!scope) return;
+    set_ = reinterpret_cast<void (*)(int)>(dlsym(scope, "omp_set_num_threads"));
+    auto get = reinterpret_cast<int (*)()>(dlsym(scope, "omp_get_max_threads"));
     if (set_ && get) {
       previous_ = get();
       set_(1);
@@ -118,6 +124,7 @@ class SingleThreadedOpenMp {
   }
   ~SingleThreadedOpenMp() {
     if (set_) set_(previous_);
+    if (gomp_) dlclose(gomp_);  // the reference RTLD_NOLOAD took
   }
   SingleThreadedOpenMp(const SingleThreadedOpenMp&) = delete;
   SingleThreadedOpenMp& operator=(const SingleThreadedOpenMp&) = delete;
@@ -125,6 +132,7 @@ class SingleThreadedOpenMp {
  private:
   void (*set_)(int) = nullptr;
   int previous_ = 1;
+  void* gomp_ = nullptr;
 };
 
 class CholeskySlackNlp final : public Ipopt::TNLP {
@@ -584,6 +592,10 @@ class IpoptBackend final : public Backend {
 
 }  // namespace
 
-std::unique_ptr<Backend> make_ipopt_backend() { return std::make_unique<IpoptBackend>(); }
-
 }  // namespace tsobs::synth
+
+// The plugin's two entry points (plugin_abi.hpp); everything else in it is hidden.
+extern "C" TSOBS_PLUGIN_EXPORT const char* tsobs_plugin_build_id() { return TSOBS_BUILD_ID; }
+extern "C" TSOBS_PLUGIN_EXPORT tsobs::synth::Backend* tsobs_make_ipopt_backend() {
+  return new tsobs::synth::IpoptBackend();
+}
