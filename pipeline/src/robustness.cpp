@@ -48,9 +48,12 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
   }
   // The model rebuilds all run on the calling thread, one at a time: a plant file's goes through
   // GiNaC, CLN and MPFR, which are not thread-safe (reference counts, shared constants) and keep
-  // thread-local caches that a worker thread would leave behind when it ends. The searches run
-  // on worker threads and send their rebuilds here; a rebuilt model is numbers only, so its
-  // re-proof runs on the worker.
+  // thread-local caches that a worker thread would leave behind when it ends. The calling thread
+  // runs searches too; the other threads send it their rebuilds, and it serves them before each
+  // rebuild of its own and, once its searches are done, until the others' are. A rebuilt model is
+  // numbers only, so its re-proof runs on the thread that asked for it. (A calling thread that
+  // only served, with every search on the others, was measured slower than one thread on the
+  // 2-core machine: FJRM encoder dmvt max-alpha 3.9 ms against 1.4 ms.)
   struct Rebuild {
     std::string name;
     double value = 0.0;
@@ -61,9 +64,31 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
   std::mutex queue_lock;
   std::condition_variable queue_cv;
   std::deque<Rebuild*> queue;
-  bool served = false;  // the calling thread serves the queue (more than one worker)
+  bool served = false;  // other threads send their rebuilds to the calling thread
+  const std::thread::id caller = std::this_thread::get_id();
+  // On the calling thread: builds every rebuild asked for so far (queue_lock not held).
+  auto serve_pending = [&] {
+    std::unique_lock<std::mutex> lock(queue_lock);
+    while (!queue.empty()) {
+      Rebuild* r = queue.front();
+      queue.pop_front();
+      lock.unlock();
+      try {
+        r->model = with_parameter(model, r->name, r->value);
+      } catch (...) {
+        r->error = std::current_exception();
+      }
+      lock.lock();
+      r->done = true;
+      queue_cv.notify_all();
+    }
+  };
   auto rebuild = [&](const std::string& name, double value) -> TSModel {
     if (!served) return with_parameter(model, name, value);
+    if (std::this_thread::get_id() == caller) {
+      serve_pending();  // the others first: they are waiting, this thread is not
+      return with_parameter(model, name, value);
+    }
     Rebuild r{name, value, std::nullopt, nullptr, false};
     std::unique_lock<std::mutex> lock(queue_lock);
     queue.push_back(&r);
@@ -184,32 +209,22 @@ Robustness parameter_robustness(const TSModel& model, const GainsFile& gains, co
     work();
   } else {
     served = true;
-    std::size_t running = workers;
+    std::size_t running = workers - 1;  // the threads started here; the calling thread is the other
     std::vector<std::thread> pool;
-    for (std::size_t w = 0; w < workers; ++w)
+    for (std::size_t w = 0; w + 1 < workers; ++w)
       pool.emplace_back([&] {
         work();
         const std::lock_guard<std::mutex> lock(queue_lock);
         --running;
         queue_cv.notify_all();
       });
-    std::unique_lock<std::mutex> lock(queue_lock);
+    work();  // this thread's share of the searches (it serves the queue before each rebuild)
     for (;;) {
+      serve_pending();
+      std::unique_lock<std::mutex> lock(queue_lock);
       queue_cv.wait(lock, [&] { return !queue.empty() || running == 0; });
-      if (queue.empty()) break;  // every worker has finished
-      Rebuild* r = queue.front();
-      queue.pop_front();
-      lock.unlock();
-      try {
-        r->model = with_parameter(model, r->name, r->value);
-      } catch (...) {
-        r->error = std::current_exception();
-      }
-      lock.lock();
-      r->done = true;
-      queue_cv.notify_all();
+      if (queue.empty()) break;  // every other thread has finished
     }
-    lock.unlock();
     for (std::thread& th : pool) th.join();
   }
   if (failure) std::rethrow_exception(failure);
