@@ -137,6 +137,50 @@ TEST_CASE("certificate: the lower bound of gamma is the exact infimum", "[unit][
   CHECK_THAT(b.beta_upper, WithinRel(1.0, delta + 1e-10));
 }
 
+TEST_CASE("certificate: the P-coefficient pays its negative eigenvalues, not n times the most negative", "[unit][certificate]") {
+  // x' = diag(1, −δ) x, C = 0, Z = I: S = He(A) = diag(2, −2δ), and the exact minimum of ⟨P, S⟩
+  // over I ⪯ P ⪯ κ I is 2 − 2δκ (P = diag(1, κ)). A shift σI would pay n·2δ·(κ − 1), here 0.04;
+  // the negative part pays 2δ·(κ − 1) = 0.02 and the widening that makes it provable, a few u·κ.
+  const double delta = 1e-6, kappa = 1e4;
+  TSModel m = scalar_model(1.0, 0.0);
+  m.states = {"x1", "x2"};
+  m.A = {Mat::Zero(2, 2)};
+  m.A[0](0, 0) = 1.0;
+  m.A[0](1, 1) = -delta;
+  m.B = {Mat::Constant(2, 1, 1.0)};
+  m.C = Mat::Zero(1, 2);
+  m.validate();
+  LmiCertificate c = certificate(m, "nominal", Mat::Identity(2, 2));
+  c.bound_p = kappa;
+  const InfeasibilityProof p = prove_infeasible(m, c);
+  INFO(p.message);
+  CHECK(p.proved);
+  // margin ℓ / tr Z = (2 − 2δκ) / 2 = 0.99, less the 1e-6 relative safety of the bound of tr M
+  // (kBoundSafety, tracked.hpp) on the 0.02 it pays: 1e-8 absolute; the widening, ~1e-11.
+  const double exact = (2.0 - 2.0 * delta * kappa) / 2.0;
+  CHECK(p.margin_lower <= exact);
+  CHECK_THAT(p.margin_lower, WithinRel(exact, 3e-8));
+  // The shift σI would have given (2 − 2δ − 2·2δ(κ − 1)) / 2 = 0.98: clearly below.
+  CHECK(p.margin_lower > 0.985);
+}
+
+TEST_CASE("certificate: the normalisation's multiplier never weakens the bound", "[unit][certificate]") {
+  // The lipschitz case above (x' = −x, C = 0, β = 2, Z = [1 1; 1 1.5]: S = 0, bound 0.25) with a
+  // multiplier Y = 0.5 of I − P ⪯ 0 as well: through Y the P-coefficient would be −0.5 and, with
+  // P ⪯ 1e4 I, cost 0.5·(1e4 − 1). The normalisation is used exactly, so the bound is Y's alone.
+  const TSModel m = scalar_model(-1.0, 0.0);
+  LmiCertificate c = certificate(m, "lipschitz", mat2(1.0, 1.0, 1.5));
+  c.beta = 2.0;
+  c.bound_p = 1e4;
+  const InfeasibilityProof without = prove_infeasible(m, c);
+  c.Z_normalisation = Mat::Constant(1, 1, 0.5);
+  const InfeasibilityProof with = prove_infeasible(m, c);
+  INFO(with.message);
+  CHECK(with.proved);
+  CHECK(with.margin_lower == without.margin_lower);
+  CHECK_THAT(with.margin_lower, WithinRel(0.25, 1e-9));
+}
+
 TEST_CASE("certificate: matrices that are not certificates are refused", "[unit][certificate]") {
   const TSModel m = scalar_model(1.0, 0.0);
   // Not positive semidefinite.

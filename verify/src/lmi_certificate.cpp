@@ -65,6 +65,46 @@ double proved_shift(const Tracked& S) {
   return kInf;
 }
 
+/// The negative part of S, proved: a matrix M with M ⪰ 0 and S_exact + M ⪰ 0 both proved, and an
+/// upper bound of tr M (+inf when none is found; 0 for S proved ⪰ 0). For I ⪯ P ⪯ κ_P I,
+///   ⟨P, S⟩ = ⟨P, S + M⟩ − ⟨P, M⟩ ≥ tr(S + M) − κ_P tr M = tr S − (κ_P − 1) tr M,
+/// and the smallest tr M is the sum of S's negative eigenvalues' magnitudes (the exact minimum
+/// of ⟨P, S⟩ on the set), where M = σI (proved_shift) pays n times the most negative one.
+/// M = Q₋|Λ₋|Q₋ᵀ + τI from S.v's eigenvectors, τ on the ladder of proved_shift (it covers S's
+/// error, the eigensolver's and the rounding of forming M; every claim is re-proved by Rump's
+/// test, nothing is taken from the eigensolver on trust). Falls back to σI when that is smaller.
+double proved_negative_part(const Tracked& S) {
+  const Eigen::Index n = S.v.rows();
+  const double shift = proved_shift(S);
+  if (shift == 0.0) return 0.0;
+  const double by_shift = std::isfinite(shift) ? static_cast<double>(n) * shift * (1.0 + kSumSafety) : kInf;
+  Eigen::SelfAdjointEigenSolver<Mat> es(S.v);
+  if (es.info() != Eigen::Success) return by_shift;
+  const Mat& Q = es.eigenvectors();
+  const Eigen::VectorXd neg = (-es.eigenvalues()).cwiseMax(0.0);
+  const Mat N = Q * neg.asDiagonal() * Q.transpose();
+  const double err = frobenius_upper(Tracked{Mat::Zero(n, n), S.r});
+  const double scale = std::max(err, (n + 2) * kU * S.v.diagonal().cwiseAbs().sum()) + kEta;
+  double tau = 2.0 * scale;
+  for (int attempt = 0; attempt < 40; ++attempt, tau = tau * 2.0 + scale) {
+    Mat M = 0.5 * (N + N.transpose());  // the stored M is exactly symmetric
+    M.diagonal().array() += tau;
+    double trM = 0.0, absM = 0.0;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      trM += M(k, k);
+      absM += std::abs(M(k, k));
+    }
+    const double tr_upper = (trM + gamma_k(static_cast<int>(n)) * absM) * kBoundSafety;
+    if (!(tr_upper < by_shift)) break;  // no better than σI from here on
+    if (!(prove_positive_definite(M) >= 0.0)) continue;
+    // fl(S.v + M) is within u·|S.v + M| entrywise of the exact sum: added to S's error.
+    const Mat T = S.v + M;
+    const double add_err = kU * T.cwiseAbs().norm();
+    if (prove_positive_definite(T, (err + add_err) * kBoundSafety) >= 0.0) return tr_upper;
+  }
+  return by_shift;
+}
+
 /// The pieces of the Lagrangian L = c0 + ⟨P, S⟩ + Σ_g ⟨W_g, R_g⟩ + g·θ of a certificate.
 struct Adjoint {
   Tracked S;
@@ -148,11 +188,10 @@ Adjoint adjoint(const TSModel& model, const LmiCertificate& c, const ConditionIn
       }
     }
   }
-  if (c.Z_normalisation.size() > 0) {  // I − P ⪯ 0 (or −P ⪯ 0): −⟨P, Y⟩ (+ tr Y)
-    const Tracked Y = exact(c.Z_normalisation);
-    a.S = add(a.S, Y, -1.0);
-    if (!c.trace_normalisation) a.c0 = add(a.c0, trace_of(Y));
-  }
+  // The normalisation's multiplier (I − P ⪯ 0, or −P ⪯ 0 with tr P = n) is not used: set_terms
+  // minimises ⟨P, S⟩ over the normalised set itself, which is never below what the multiplier
+  // gives (⟨P, S⟩ >= ⟨P, S − Y⟩ + tr Y for P ⪰ I, Y ⪰ 0), and is much above it when S − Y has a
+  // negative eigenvalue that Y covers.
   if (with_bounds && c.Z_bound_p.size() > 0) {  // P − κ_P I ⪯ 0: ⟨P, Y⟩ − κ_P tr Y
     const Tracked Y = exact(c.Z_bound_p);
     a.S = add(a.S, Y);
@@ -194,15 +233,16 @@ SetTerms set_terms(const Adjoint& a, const LmiCertificate& c, int n, int p) {
     t.p_const = n * (nu - t.sigma);
     t.p_const -= kSumSafety * n * (std::abs(nu) + t.sigma);
   } else {
-    // I ⪯ P ⪯ κ_P I: ⟨P, S⟩ = ⟨P, S + σI⟩ − σ tr P >= (tr S + nσ) − σ n κ_P.
-    t.sigma = proved_shift(a.S);
+    // I ⪯ P ⪯ κ_P I: ⟨P, S⟩ = ⟨P, S + M⟩ − ⟨P, M⟩ >= (tr S + tr M) − κ_P tr M
+    // (proved_negative_part).
+    t.p_slope = proved_negative_part(a.S);
+    t.sigma = t.p_slope / n;
     const Scalar trS = trace_of(a.S);
     t.p_const = trS.value - trS.err;
-    t.p_slope = n * t.sigma;
   }
   if (!std::isfinite(t.sigma)) {
     t.ok = false;
-    t.why = "no shift makes the P-coefficient provably positive semidefinite";
+    t.why = "no correction makes the P-coefficient provably positive semidefinite";
   }
   const double rank = std::sqrt(static_cast<double>(std::min(n, p)));
   for (std::size_t g = 0; g < a.R.size(); ++g)
@@ -336,7 +376,7 @@ LagrangianBound lagrangian_bound(const TSModel& model, const LmiCertificate& c) 
                 ", which the certificate's design set does not have";
     return b;
   }
-  b.message = "Lagrangian bound " + fmt(b.ell, 10) + " (shift sigma " + fmt(t.sigma, 3) + ", gain residual " +
+  b.message = "Lagrangian bound " + fmt(b.ell, 10) + " (P-coefficient deficit " + fmt(t.sigma, 3) + ", gain residual " +
               fmt(t.w_slope, 3) + ")";
   return b;
 }

@@ -5,10 +5,13 @@
 // The Lagrangian bound. For rule blocks M_i(x) of the condition (x = P, W_i and the free scalar
 // θ: γ for lipschitz, β² for structured, when β is not fixed) and Z_i ⪰ 0,
 //   L(x) = Σ_i tr(Z_i M_i(x)) + Σ_b tr(Y_b B_b(x)) = c0 + ⟨P, S⟩ + Σ_g ⟨W_g, R_g⟩ + g·θ,
-// where B_b are the design set's constraints (I − P ⪯ 0, P − κ_P I ⪯ 0, −[κ_W I, W; Wᵀ, κ_W I] ⪯ 0)
-// with multipliers Y_b ⪰ 0 (each B_b ⪯ 0 on the design set, so they only lower L). On the design
+// where B_b are the design set's bound constraints (P − κ_P I ⪯ 0, −[κ_W I, W; Wᵀ, κ_W I] ⪯ 0)
+// with multipliers Y_b ⪰ 0 (each B_b ⪯ 0 on the design set, so they only lower L; the
+// normalisation I ⪯ P, or tr P = n, is used exactly, not through its multiplier). On the design
 // set 𝔻 = {I ⪯ P ⪯ κ_P I (or tr P = n, P ⪰ 0), ‖W_g‖₂ ≤ κ_W}:
-//   ⟨P, S⟩ ≥ tr S − σ n (κ_P − 1)   when S + σI ⪰ 0 is proved (tr P = n: ≥ n(ν − σ) for S − νI + σI ⪰ 0),
+//   ⟨P, S⟩ ≥ tr S − (κ_P − 1) tr M   when M ⪰ 0 and S + M ⪰ 0 are proved, M close to S's negative
+//                                    part (the exact minimum over 𝔻 when M is exactly that part;
+//                                    tr P = n: ≥ n(ν − σ) for S − νI + σI ⪰ 0),
 //   ⟨W_g, R_g⟩ ≥ −κ_W ‖R_g‖_* ≥ −κ_W √min(n, p) ‖R_g‖_F,
 // so L(x) ≥ ℓ + g·θ with ℓ computed in floating point with an a-priori error bound (tracked.hpp)
 // and every Z_i, Y_b proved positive semidefinite by Rump's test. Then, for x ∈ 𝔻:
@@ -16,7 +19,7 @@
 //     max_i λ_max(M_i(x)) ≥ s_lower = ℓ / Σ tr Z_i (θ free needs g ≥ 0); s_lower > 0: no design;
 //   - a bound on the optimum: a design (margin 0) has L ≤ 0, so g·θ ≤ −ℓ: γ ≥ ℓ/|g| (lipschitz,
 //     g = −Σ tr Z22 < 0), β² ≤ −ℓ/g (structured, g = Σ tr(Z11 EᵀE) > 0), t ≥ ℓ/Σ tr Z for the margin.
-// Without a bound (κ_P or κ_W absent) the corresponding term must vanish: σ = 0 (S ≻ 0 proved, or
+// Without a bound (κ_P or κ_W absent) the corresponding term must vanish: M = 0 (S ≻ 0 proved, or
 // the trace normalisation) and R_g exactly zero (every product of Z_i Cᵀ with a zero factor).
 // Dropping the κ-dependent multipliers, ℓ is affine in κ_P = κ_W = K, and the largest K with a
 // positive margin bound is reported: the claim then covers every design with P ⪯ K I, ‖W_g‖ ≤ K.
@@ -36,7 +39,7 @@ struct LagrangianBound {
   double ell = -std::numeric_limits<double>::infinity();  ///< ℓ: L(x) ≥ ℓ + g·θ on the design set
   double g_lo = 0.0, g_hi = 0.0;  ///< the free scalar's coefficient g ∈ [g_lo, g_hi] (0 when θ is fixed)
   double trace_lo = 0.0, trace_hi = 0.0;  ///< Σ_i tr Z_i over the rule blocks, enclosed
-  double sigma = 0.0;    ///< the proved shift: S + σI ⪰ 0 (after ν for tr P = n)
+  double sigma = 0.0;    ///< the P-coefficient's proved deficit: tr M / n (S + σI ⪰ 0 after ν for tr P = n)
   double residual_w = 0.0;  ///< Σ_g √min(n,p) ‖R_g‖_F, upper bound
   bool uses_bound_p = false, uses_bound_w = false;  ///< whether ℓ depends on κ_P / κ_W
 };
