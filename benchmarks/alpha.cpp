@@ -38,10 +38,8 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-/// A row counts when tsobs's certified interval is at most this wide, relative to its upper end
-/// (pipeline::Settings::optimal_width, the width of "optimal"); the references stop their
-/// bisections at the same relative width (AlphaOptions::rel_tol).
-constexpr double kCountWidth = 1e-5;
+// A row counts when tsobs's certified interval is at most kCountWidth wide (bench.hpp); the
+// references stop their bisections at the same relative width (AlphaOptions::rel_tol).
 /// Target: max-alpha on the FJRM rows end to end at least this many times faster than the fastest
 /// reference's bisection.
 constexpr double kTargetSpeedup = 5.0;

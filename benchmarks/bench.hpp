@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -13,6 +14,9 @@ namespace tsobs::bench {
 
 /// Objectives agree when |a − b| / max(|a|, |b|) <= this (docs/design.md §8: "agree to 1e-5").
 inline constexpr double kAgreeTol = 1e-5;
+/// A row counts by tsobs's certified interval when it is at most this wide, relative to its upper
+/// end (pipeline::Settings::optimal_width, the width of "optimal"; docs/design.md §8).
+inline constexpr double kCountWidth = 1e-5;
 
 struct Options {
   bool quick = false;
@@ -69,6 +73,12 @@ struct SolverRecord {
   double objective() const;           ///< rep["objective"] or NaN
   std::map<std::string, double> rel_to_ref;  ///< relative difference to each optimal reference
   bool counts = false;
+  /// Why it counts or not (main.cpp compare): "interval" (the row's certified interval decides),
+  /// "reference" (the older rule: a reference reports optimal and the objectives agree).
+  std::string count_rule;
+  /// Signed distance of the objective from the row's certified interval, in the interval's units,
+  /// relative to its upper end: 0 inside, < 0 below, > 0 above; NaN without an interval.
+  double interval_distance = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// The helpers every driver and writer shares (records.cpp).
@@ -111,6 +121,15 @@ struct Row {
   std::vector<SolverRecord> solvers;
   bool refs_agree = true;
   bool has_reference_optimum = false;
+  /// The row's certified interval (main.cpp compare): the narrowest of its verified tsobs runs, in
+  /// its units ("beta" for max-beta: the objective column is gamma = 1/beta²); NaN: none.
+  double interval_lower = std::numeric_limits<double>::quiet_NaN();
+  double interval_upper = std::numeric_limits<double>::quiet_NaN();
+  double interval_width = std::numeric_limits<double>::quiet_NaN();
+  std::string interval_units, interval_from;
+  /// The interval is at most kCountWidth wide: the row counts by it, and a reference's time counts
+  /// whatever status it stopped with, provided it stopped with an objective.
+  bool counts_by_interval() const { return interval_width <= kCountWidth; }
   std::vector<std::string> notes;
   std::string label() const;
   /// The synthetic models (synthetic or synthetic-free: the same model files, other bounds).

@@ -40,6 +40,7 @@ namespace tsobs::bench {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 std::string fmt_s(double s) {
@@ -74,8 +75,29 @@ void summarise(SolverRecord& rec) {
   rec.cpu_s = median(cpu);
 }
 
-/// Reference agreement and which tsobs backends match (docs/design.md §8: a row counts only where at
-/// least one reference reports optimal, tsobs matches it to 1e-5, and finished references agree).
+/// An objective in the units of the row's interval: beta = 1/sqrt(gamma) for max-beta (the
+/// objective column is gamma), else the objective itself.
+double in_interval_units(double objective, const std::string& units) {
+  if (units == "beta") return objective > 0.0 ? 1.0 / std::sqrt(objective) : kNaN;
+  return objective;
+}
+
+/// Signed distance of v from [lo, hi], relative to |hi|: 0 inside, < 0 below, > 0 above.
+double interval_distance(double v, double lo, double hi) {
+  if (!std::isfinite(v) || !std::isfinite(lo) || !std::isfinite(hi) || hi == 0.0) return kNaN;
+  if (v < lo) return (v - lo) / std::abs(hi);
+  if (v > hi) return (v - hi) / std::abs(hi);
+  return 0.0;
+}
+
+/// Reference agreement, the row's certified interval and which solvers count (docs/design.md §8).
+/// A row counts by tsobs's certified interval when it is at most kCountWidth wide (relative): a
+/// tsobs run counts when its own interval is that narrow, and a reference's time counts whatever
+/// status it stopped with, provided it stopped with an objective (one with none is not a time a
+/// user could have used); its distance from the interval is reported beside it. Where no tsobs run
+/// has such an interval (ipopt and nlopt give no dual point), the older rule: a row counts only
+/// where at least one reference reports optimal, the solver matches it to kAgreeTol and the
+/// references that report optimal agree.
 void compare(Row& row) {
   std::vector<const SolverRecord*> refs;
   for (const auto& s : row.solvers)
@@ -94,10 +116,30 @@ void compare(Row& row) {
         row.notes.push_back(buf);
       }
     }
+  // The row's interval: the narrowest certified interval of a verified tsobs run.
+  row.interval_lower = row.interval_upper = row.interval_width = kNaN;
+  row.interval_units.clear();
+  row.interval_from.clear();
+  for (const auto& s : row.solvers) {
+    if (s.reference || s.skipped || jstr(s.rep, "verdict") != "verified") continue;
+    const double lo = jnum(s.rep, "interval_lower"), hi = jnum(s.rep, "interval_upper");
+    const double w = jnum(s.rep, "interval_rel_width");
+    if (!std::isfinite(lo) || !std::isfinite(hi) || !std::isfinite(w)) continue;
+    if (!(w < row.interval_width) && std::isfinite(row.interval_width)) continue;
+    row.interval_lower = lo;
+    row.interval_upper = hi;
+    row.interval_width = w;
+    row.interval_units = jstr(s.rep, "interval_units");
+    row.interval_from = s.solver;
+  }
   for (auto& s : row.solvers) {
     s.rel_to_ref.clear();
     s.counts = false;
+    s.count_rule.clear();
+    s.interval_distance = kNaN;
     if (s.skipped) continue;
+    s.interval_distance = interval_distance(in_interval_units(s.objective(), row.interval_units), row.interval_lower,
+                                            row.interval_upper);
     bool matched = false;
     for (const SolverRecord* r : refs) {
       if (r == &s) continue;
@@ -105,8 +147,18 @@ void compare(Row& row) {
       s.rel_to_ref[r->solver] = d;
       if (d <= kAgreeTol) matched = true;
     }
-    if (s.reference) s.counts = s.optimal() && row.refs_agree && (refs.size() == 1 || matched);
-    else s.counts = row.has_reference_optimum && row.refs_agree && matched;
+    const double own_width = jnum(s.rep, "interval_rel_width");
+    if (!s.reference && std::isfinite(own_width)) {
+      s.count_rule = "interval";
+      s.counts = jstr(s.rep, "verdict") == "verified" && own_width <= kCountWidth;
+    } else if (s.reference && row.counts_by_interval()) {
+      s.count_rule = "interval";
+      s.counts = std::isfinite(s.objective());
+    } else {
+      s.count_rule = "reference";
+      if (s.reference) s.counts = s.optimal() && row.refs_agree && (refs.size() == 1 || matched);
+      else s.counts = row.has_reference_optimum && row.refs_agree && matched;
+    }
     // Finished without claiming optimality, but with an objective: say how far it is.
     if (s.reference && !s.optimal() && std::isfinite(s.objective()) && !refs.empty()) {
       char buf[200];
@@ -116,7 +168,18 @@ void compare(Row& row) {
       row.notes.push_back(buf);
     }
   }
-  if (!row.has_reference_optimum) row.notes.push_back("no reference reported optimal: the row does not count");
+  if (row.counts_by_interval()) {
+    char buf[240];
+    std::snprintf(buf, sizeof buf, "counts by the certified interval of %s: %s in [%.10g, %.10g], relative width %.2e",
+                  row.interval_from.c_str(), row.interval_units.c_str(), row.interval_lower, row.interval_upper,
+                  row.interval_width);
+    row.notes.push_back(buf);
+  } else if (!row.has_reference_optimum) {
+    row.notes.push_back(std::isfinite(row.interval_width)
+                            ? "no reference reported optimal and tsobs's certified interval is wider than 1e-5: the row "
+                              "does not count"
+                            : "no reference reported optimal and no certified interval: the row does not count");
+  }
 }
 
 /// Medians, notes, reference comparison of a measured (or reloaded) row; records in `dropped` the

@@ -133,15 +133,18 @@ void run_cli(const ChildTask& task, nlohmann::json& out) {
   out["objective"] = j.contains("objective") ? j["objective"] : nlohmann::json(nullptr);
   out["verdict"] = j.value("verdict", "inconclusive");
   out["beta"] = j.contains("beta") ? j["beta"] : nlohmann::json(nullptr);
+  // The certified interval: the report's objective_lower/upper, in its units (beta for max-beta,
+  // alpha for max-alpha; the upper end re-checked by verify).
+  out["interval_lower"] = j.contains("objective_lower") ? j["objective_lower"] : nlohmann::json(nullptr);
+  out["interval_upper"] = j.contains("objective_upper") ? j["objective_upper"] : nlohmann::json(nullptr);
+  out["interval_rel_width"] =
+      j.contains("objective_relative_width") ? j["objective_relative_width"] : nlohmann::json(nullptr);
+  auto text = [&](const char* key) { return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : ""; };
+  out["interval_units"] = text("objective_units");
+  out["optimality"] = text("optimality");
   if (max_alpha) {
-    // The α of the design (the search's verified end) is the objective of a max-alpha row; the
-    // certified interval is the report's objective_lower/upper (the upper end re-checked by verify).
+    // The α of the design (the search's verified end) is the objective of a max-alpha row.
     out["objective"] = j.contains("alpha") ? j["alpha"] : nlohmann::json(nullptr);
-    out["interval_lower"] = j.contains("objective_lower") ? j["objective_lower"] : nlohmann::json(nullptr);
-    out["interval_upper"] = j.contains("objective_upper") ? j["objective_upper"] : nlohmann::json(nullptr);
-    out["interval_rel_width"] =
-        j.contains("objective_relative_width") ? j["objective_relative_width"] : nlohmann::json(nullptr);
-    out["optimality"] = j.value("optimality", "");
     if (j.contains("alpha_search")) {
       const nlohmann::json& as = j["alpha_search"];
       out["alpha_lo"] = as.contains("alpha_lo") ? as["alpha_lo"] : nlohmann::json(nullptr);
@@ -429,12 +432,15 @@ nlohmann::json run_task(const ChildTask& task) {
         out["alpha_lo"] = json_number(as.alpha_lo);
         out["alpha_hi"] = json_number(as.alpha_hi);
         out["solves"] = static_cast<int>(as.probes.size());
-        out["optimality"] = r.optimality;
-        out["interval_lower"] = r.interval ? json_number(r.interval->lower) : nlohmann::json(nullptr);
-        out["interval_upper"] = r.interval ? json_number(r.interval->upper) : nlohmann::json(nullptr);
-        out["interval_rel_width"] = r.interval ? json_number(r.interval->relative_width) : nlohmann::json(nullptr);
         out["alpha_message"] = as.message;
       }
+      // The certified interval of every objective (docs/design.md §6.6), in its units (beta for
+      // max-beta: the objective column is gamma = 1/beta²); the rows count by it (main.cpp).
+      out["optimality"] = r.optimality;
+      out["interval_lower"] = r.interval ? json_number(r.interval->lower) : nlohmann::json(nullptr);
+      out["interval_upper"] = r.interval ? json_number(r.interval->upper) : nlohmann::json(nullptr);
+      out["interval_rel_width"] = r.interval ? json_number(r.interval->relative_width) : nlohmann::json(nullptr);
+      out["interval_units"] = r.interval ? r.interval->units : std::string();
       if (run.reduced) {
         out["reduced_objective"] = json_number(run.reduced_objective);
         out["backoff"] = run.has_design ? json_number(run.backoff) : nlohmann::json(nullptr);

@@ -120,9 +120,25 @@ const SolverRecord* fastest(const Row& row, Pick pick) {
   return best;
 }
 
-/// The fastest reference that reported optimal on a row (end to end), or null.
+/// The fastest reference on a row (end to end) under the row's counting rule (main.cpp compare):
+/// any that stopped with an objective when the row counts by tsobs's certified interval, else the
+/// fastest that reported optimal; null when there is none.
 const SolverRecord* fastest_reference(const Row& row) {
+  if (row.counts_by_interval())
+    return fastest(row, [](const SolverRecord& s) { return s.reference && s.counts; });
   return fastest(row, [](const SolverRecord& s) { return s.reference && s.optimal(); });
+}
+
+/// A distance from the interval: "inside", a signed number, or empty (no interval).
+std::string distance_cell(double d) { return d == 0.0 ? std::string("inside") : sci(d); }
+
+/// The reference's status with its distance from the row's interval, for the targets' sentences.
+std::string reference_cell(const Row& row, const SolverRecord& r) {
+  std::string out = r.status();
+  if (row.counts_by_interval() && std::isfinite(r.interval_distance))
+    out += ", " + (r.interval_distance == 0.0 ? std::string("inside the interval")
+                                              : sci(r.interval_distance) + " from the interval");
+  return out;
 }
 
 void write_csv(const Options& opt, const std::vector<Row>& rows) {
@@ -130,7 +146,7 @@ void write_csv(const Options& opt, const std::vector<Row>& rows) {
   os << "family,rules,premises,vars,blocks,solver,kind,status,raw_status,verdict,iterations,objective,rel_sdpa,rel_dsdp,"
         "rel_csdp,counts,refs_agree,t_total_s,t_solve_s,t_model_s,t_build_s,t_export_s,t_recover_s,t_gains_s,"
         "t_certify_s,t_write_s,t_factor_s,t_parse_s,t_beta_s,t_robustness_s,peak_rss_mb,baseline_rss_mb,cpu_s,repeats,"
-        "skip_reason\n";
+        "skip_reason,count_rule,interval_rel_width,distance_from_interval\n";
   os.precision(10);
   for (const Row& row : rows)
     for (const SolverRecord& s : row.solvers) {
@@ -149,7 +165,9 @@ void write_csv(const Options& opt, const std::vector<Row>& rows) {
          << t("t_certify") << "," << t("t_write") << "," << t("t_factor") << "," << t("t_parse") << ","
          << t("t_beta") << "," << t("t_robustness") << ","
          << (s.skipped ? "" : g(s.max_rss_mb, 5)) << "," << g(row.baseline_rss_mb, 5) << ","
-         << (s.skipped ? "" : g(s.cpu_s, 5)) << "," << s.runs.size() << "," << csv_field(s.skip_reason) << "\n";
+         << (s.skipped ? "" : g(s.cpu_s, 5)) << "," << s.runs.size() << "," << csv_field(s.skip_reason) << ","
+         << s.count_rule << "," << (s.skipped ? "" : sci(jnum(s.rep, "interval_rel_width"))) << ","
+         << (s.skipped ? "" : sci(s.interval_distance)) << "\n";
     }
 }
 
@@ -372,10 +390,16 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
         "including its start-up and file read; reading its output back is in the end to end only). Peak RSS is wait4's ru_maxrss of the child (for references: the "
         "larger of the child and the solver process); a child that only loads the model peaks at the baseline "
         "column of results.csv. Each cell is the " << opt.repeats_text() << "; a run that hit its time "
-        "limit is not repeated, nor one whose first repeat took longer than " << g(opt.single_above_s, 3) << " s. Per-solve time limit: " << opt.time_limit_s << " s. A row **counts** (column) for "
-        "a solver when at least one reference reports optimal, the solver's objective agrees with one to "
+        "limit is not repeated, nor one whose first repeat took longer than " << g(opt.single_above_s, 3) << " s. Per-solve time limit: " << opt.time_limit_s << " s. A row **counts** by tsobs's "
+        "certified interval (docs/design.md §6.6: the verified design's beta and the dual bound that verify "
+        "re-checked) when it is at most " << sci(kCountWidth) << " wide relative to its upper end: a tsobs run counts "
+        "when its own interval is that narrow and its design verified, and a reference's time to stop counts whatever "
+        "status it reported, provided it stopped with an objective, with that objective's distance from the interval "
+        "beside it (a reference less accurate than tsobs still did the work a user would have waited for). Where no "
+        "tsobs run has such an interval (ipopt and nlopt give no dual point) the older rule applies: at least one "
+        "reference reports optimal, the solver's objective agrees with one to "
         << sci(kAgreeTol) << " relative (|a-b|/max(|a|,|b|)), and all references that report optimal agree with "
-        "each other to the same tolerance.\n\n";
+        "each other to the same tolerance. The column rule says which rule each run was counted by.\n\n";
 
   // Targets.
   os << "## Targets (measured, not asserted)\n\n";
@@ -395,11 +419,12 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
     const SolverRecord* fr = fj ? fastest_reference(*fj) : nullptr;
     if (!fj) os << "not run.\n";
     else if (!de || de->skipped) os << "barrier not run on this row.\n";
-    else if (!fr) os << "no reference reported optimal.\n";
+    else if (!fr) os << "no reference to compare with (counting rule above).\n";
     else {
       const double ratio = med(*fr, "t_total") / med(*de, "t_total");
       os << "barrier " << secs(med(*de, "t_total")) << " s (" << status_cell(*de) << (de->counts ? ", counts" : ", does not count")
-         << "), fastest reference " << fr->solver << " " << secs(med(*fr, "t_total")) << " s: speed-up " << g(ratio, 3)
+         << "), fastest reference " << fr->solver << " " << secs(med(*fr, "t_total")) << " s (" << reference_cell(*fj, *fr)
+         << "): speed-up " << g(ratio, 3)
          << "x -> **" << (ratio >= 5 && de->counts ? "met" : "not met") << "**.";
       const SolverRecord* ip = find(*fj, "ipopt");
       if (ip && !ip->skipped)
@@ -415,7 +440,7 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
     const SolverRecord* cl = fj ? find(*fj, "cli") : nullptr;
     if (!fj) os << "not run.\n";
     else if (!cl || cl->skipped) os << "cli not run on this row.\n";
-    else if (!fr) os << "no reference reported optimal.\n";
+    else if (!fr) os << "no reference to compare with (counting rule above).\n";
     else {
       const double ratio = med(*fr, "t_solve") / med(*cl, "t_total");
       os << "cli " << secs(med(*cl, "t_total")) << " s (of which the beta search, beside the solve, "
@@ -429,7 +454,10 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       const SolverRecord* best = fastest(*r1024, [](const SolverRecord& s) { return !s.reference && s.counts; });
       const SolverRecord* fr2 = fastest_reference(*r1024);
       if (!fr2) {
-        os << "no reference reported optimal, so the row cannot count (rule above) and the target is not met.";
+        os << (r1024->counts_by_interval() ? "no reference stopped with an objective, so the row has nothing to compare with"
+                                          : "no reference reported optimal and tsobs's certified interval is wider than "
+                                            "the counting width, so the row cannot count (rule above)")
+           << " and the target is not met.";
         // What the run did measure, for information: the fastest reference that finished with an
         // objective, against the fastest tsobs backend that reported optimal.
         const SolverRecord* any_ref =
@@ -448,7 +476,7 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       else {
         const double ratio = med(*fr2, "t_total") / med(*best, "t_total");
         os << best->solver << " " << secs(med(*best, "t_total")) << " s, fastest reference " << fr2->solver << " "
-           << secs(med(*fr2, "t_total")) << " s: speed-up " << g(ratio, 3) << "x -> **" << (ratio >= 5 ? "met" : "not met")
+           << secs(med(*fr2, "t_total")) << " s (" << reference_cell(*r1024, *fr2) << "): speed-up " << g(ratio, 3) << "x -> **" << (ratio >= 5 ? "met" : "not met")
            << "**. Solve only: " << secs(med(*best, "t_solve")) << " s vs " << secs(med(*fr2, "t_solve")) << " s ("
            << g(med(*fr2, "t_solve") / med(*best, "t_solve"), 3) << "x).\n";
       }
@@ -486,14 +514,44 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
          << (fm.points >= 2 ? g(fm.slope, 3) : std::string()) << " | " << mem_range << " | " << verdict << " |\n";
     }
     os << "\n";
+    // Every row (issue: rule-count scaling): the fastest tsobs run that counts against the fastest
+    // reference under the row's counting rule, FJRM rows included.
+    os << "4. Every row from r = 16 to r = 4096 that counts, FJRM rows included: the fastest tsobs backend that "
+          "counts >= 5x faster than the fastest reference (end to end; counting rule above):\n\n"
+          "| row | tsobs | end to end | rule | interval width | fastest reference | end to end | its status | "
+          "distance from interval | speed-up | target |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    int met = 0, missed = 0;
+    for (const Row& row : rows) {
+      if (row.synthetic() && (row.rules < 16 || row.rules > 4096)) continue;
+      const SolverRecord* best = fastest(row, [](const SolverRecord& x) { return !x.reference && x.counts; });
+      const SolverRecord* ref = fastest_reference(row);
+      std::string verdict = "row does not count";
+      double ratio = kNaN;
+      if (best && ref) {
+        ratio = med(*ref, "t_total") / med(*best, "t_total");
+        verdict = ratio >= 5.0 ? "met" : "**not met**";
+        (ratio >= 5.0 ? met : missed) += 1;
+      } else if (best) {
+        verdict = "no reference";
+      }
+      os << "| " << row.label() << " | " << (best ? best->solver : "none") << " | "
+         << (best ? secs(med(*best, "t_total")) : "") << " | " << (best ? best->count_rule : "") << " | "
+         << sci(row.interval_width) << " | " << (ref ? ref->solver : "none") << " | "
+         << (ref ? secs(med(*ref, "t_total")) : "") << " | " << (ref ? status_cell(*ref) : "") << " | "
+         << (ref ? distance_cell(ref->interval_distance) : "") << " | " << (std::isfinite(ratio) ? g(ratio, 3) + "x" : "")
+         << " | " << verdict << " |\n";
+    }
+    os << "\n" << met << " row(s) met, " << missed << " not met.\n\n";
   }
 
   os << "## Results\n\n![end to end](time_vs_rules.png)\n\n![solve only](solve_vs_rules.png)\n\n";
   if (!plot_note.empty()) os << "(" << plot_note << ")\n\n";
   os << "Times in seconds (median), RSS in MB. rel. diff = relative objective difference to each other reference that "
-        "reported optimal. Objective = gamma = 1/beta*^2 (minimised).\n\n"
-     << "| row | vars | solver | status | verdict | iters | end to end | solve | objective | rel. diff | peak RSS | counts |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "reported optimal; from interval = the objective's signed distance from the row's certified interval, in beta = "
+        "1/sqrt(gamma), relative to the interval's upper end (0: inside). Objective = gamma = 1/beta*^2 (minimised).\n\n"
+     << "| row | vars | solver | status | verdict | iters | end to end | solve | objective | rel. diff | "
+        "from interval | peak RSS | counts |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   std::map<std::string, std::vector<std::string>> skipped;  // solver: reason -> rows
   for (const Row& row : rows) {
     for (const SolverRecord& s : row.solvers) {
@@ -505,8 +563,9 @@ void write_readme(const Options& opt, const Machine& m, const std::vector<Row>& 
       for (const auto& [r, d] : s.rel_to_ref) rel += (rel.empty() ? "" : ", ") + r + " " + sci(d);
       os << "| " << row.label() << " | " << row.vars << " | " << s.solver << " | " << status_cell(s) << " | "
          << jstr(s.rep, "verdict") << " | " << g(jnum(s.rep, "iterations"), 6) << " | " << secs(med(s, "t_total")) << " | "
-         << secs(med(s, "t_solve")) << " | " << g(s.objective(), 10) << " | " << rel << " | " << g(s.max_rss_mb, 4) << " | "
-         << (s.counts ? "yes" : "**no**") << " |\n";
+         << secs(med(s, "t_solve")) << " | " << g(s.objective(), 10) << " | " << rel << " | "
+         << distance_cell(s.interval_distance) << " | " << g(s.max_rss_mb, 4) << " | "
+         << (s.counts ? "yes" : "**no**") << (s.count_rule.empty() ? "" : " (" + s.count_rule + ")") << " |\n";
     }
   }
   os << "\n";
