@@ -164,12 +164,7 @@ Interval tsobs_interval(const AlphaRow& row) {
 }
 
 /// Signed distance of α from [lo, hi], relative to hi: 0 inside, < 0 below, > 0 above.
-double distance(double alpha, const Interval& iv) {
-  if (!std::isfinite(alpha) || !std::isfinite(iv.lo) || !std::isfinite(iv.hi)) return kNaN;
-  if (alpha < iv.lo) return (alpha - iv.lo) / iv.hi;
-  if (alpha > iv.hi) return (alpha - iv.hi) / iv.hi;
-  return 0.0;
-}
+double distance(double alpha, const Interval& iv) { return interval_distance(alpha, iv.lo, iv.hi); }
 
 bool counts(const AlphaRow& row) {
   const Interval iv = tsobs_interval(row);

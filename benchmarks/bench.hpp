@@ -89,6 +89,9 @@ std::string csv_field(std::string s);
 /// j[key] as a number (NaN when absent or not a number) / as a string (empty when not one).
 double jnum(const nlohmann::json& j, const char* key);
 std::string jstr(const nlohmann::json& j, const char* key);
+/// Signed distance of v from [lo, hi], relative to |hi|: 0 inside, < 0 below, > 0 above; NaN
+/// when a number is missing (or hi = 0).
+double interval_distance(double v, double lo, double hi);
 /// Report cells, empty where a value is missing (NaN or infinite): g, `digits` significant
 /// digits; secs, a time in seconds; sci, one digit in scientific notation.
 std::string g(double v, int digits = 4);

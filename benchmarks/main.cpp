@@ -82,14 +82,6 @@ double in_interval_units(double objective, const std::string& units) {
   return objective;
 }
 
-/// Signed distance of v from [lo, hi], relative to |hi|: 0 inside, < 0 below, > 0 above.
-double interval_distance(double v, double lo, double hi) {
-  if (!std::isfinite(v) || !std::isfinite(lo) || !std::isfinite(hi) || hi == 0.0) return kNaN;
-  if (v < lo) return (v - lo) / std::abs(hi);
-  if (v > hi) return (v - hi) / std::abs(hi);
-  return 0.0;
-}
-
 /// Reference agreement, the row's certified interval and which solvers count (docs/design.md §8).
 /// A row counts by tsobs's certified interval when it is at most kCountWidth wide (relative): a
 /// tsobs run counts when its own interval is that narrow, and a reference's time counts whatever

@@ -36,6 +36,14 @@ std::string jstr(const nlohmann::json& j, const char* key) {
   return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
 }
 
+double interval_distance(double v, double lo, double hi) {
+  if (!std::isfinite(v) || !std::isfinite(lo) || !std::isfinite(hi) || hi == 0.0)
+    return std::numeric_limits<double>::quiet_NaN();
+  if (v < lo) return (v - lo) / std::abs(hi);
+  if (v > hi) return (v - hi) / std::abs(hi);
+  return 0.0;
+}
+
 std::string g(double v, int digits) { return std::isfinite(v) ? fmt(v, digits) : ""; }
 std::string secs(double v) {
   if (!std::isfinite(v)) return "";
