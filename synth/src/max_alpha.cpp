@@ -69,10 +69,32 @@ double achieved_alpha(const DesignRun& run, double alpha, double epsilon) {
   return std::isfinite(delta) ? alpha + delta : nan;
 }
 
+/// A start for the margin solve at α from an earlier probe's point x (solved at α0 =
+/// f.alpha_fixed): its P and W_i blended with the default start, (1 − w)·x + w·x_default (both
+/// strictly inside the bound blocks, so the blend is), and the margin t set to the worst rule
+/// block at α plus one, as default_start does. α enters those blocks as c·α·P in the (1,1)
+/// corner (c = 2, or 2T for the discrete observer's), so a block at α is its value at α0 plus
+/// c(α − α0)·diag(P, 0): no formulation is built for it.
+Vec warm_start(const Formulation& f, const Vec& x, double alpha, double weight, const DesignSettings& settings) {
+  Vec w = (1.0 - weight) * x + weight * default_start(f, settings);
+  w(f.t_var) = 0.0;
+  const Mat P = f.P_value(w);
+  double worst = -kInf;
+  for (int k = 0; k < static_cast<int>(f.problem.blocks.size()); ++k) {
+    if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) != f.bound_blocks.end()) continue;
+    const bool discrete = std::find(f.discrete_blocks.begin(), f.discrete_blocks.end(), k) != f.discrete_blocks.end();
+    Mat M = f.problem.blocks[k].evaluate(w);
+    M.topLeftCorner(f.n, f.n) += (discrete ? 2.0 * f.sample_time : 2.0) * (alpha - f.alpha_fixed) * P;
+    worst = std::max(worst, Eigen::SelfAdjointEigenSolver<Mat>(M, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff());
+  }
+  w(f.t_var) = worst + 1.0;
+  return w;
+}
+
 /// What a margin solve at α says. Feasible: a point whose rule blocks hold with margin ε (as the
 /// max-alpha problem poses them). Refuted: the margin optimum t* exceeds ε, so the dual point
 /// bounds every design's λ_max above zero (or phase 1 found no point at all).
-AlphaProbe classify(const DesignRun& run, double alpha, double epsilon) {
+AlphaProbe classify(const DesignRun& run, double alpha, double epsilon, bool checked) {
   AlphaProbe p;
   p.alpha = alpha;
   p.status = run.result.status;
@@ -87,7 +109,13 @@ AlphaProbe classify(const DesignRun& run, double alpha, double epsilon) {
     p.value = run.objective;
     p.slope = slope_of(run);
   }
-  const double gap = std::isfinite(run.result.gap_bound) ? run.result.gap_bound : 0.0;
+  // The claim t* > ε needs t − gap > ε. With a rigorous check to follow (checked: verify proves
+  // the dual point's certificate, residual and rounding included), the complementarity is the
+  // gap of the candidate: the check, not the residual allowance of the stopping rule (up to
+  // BarrierOptions::residual_slack times the tolerance), decides.
+  const double gap = checked && std::isfinite(run.result.complementarity) ? run.result.complementarity
+                     : std::isfinite(run.result.gap_bound)                 ? run.result.gap_bound
+                                                                           : 0.0;
   p.refuted = has_dual && ((p.status == SolveStatus::Infeasible && run.result.dual_phase1) ||
                            (std::isfinite(p.value) && p.value - gap > epsilon));
   return p;
@@ -99,6 +127,8 @@ void AlphaSearchSettings::validate() const {
   if (!(rel_tol > 0.0) || !std::isfinite(rel_tol) || rel_tol >= 1.0)
     throw std::invalid_argument("alpha search rel_tol must be in (0, 1), got " + fmt(rel_tol));
   if (max_solves < 2) throw std::invalid_argument("alpha search max_solves must be >= 2, got " + std::to_string(max_solves));
+  if (!(warm_weight > 0.0) || !(warm_weight <= 1.0))
+    throw std::invalid_argument("alpha search warm_weight must be in (0, 1], got " + fmt(warm_weight));
 }
 
 AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& settings, const std::string& backend,
@@ -125,6 +155,14 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
   double root = std::nan("");  // the latest Newton prediction of α* from the feasible side
   double creep = 0.0;          // the step above α_lo once that prediction is used up
   std::vector<double> widths;  // top − α_lo after each probe
+  std::vector<std::pair<double, Vec>> points;  // (α, x) of every probe that converged
+  // Warm starts only on a bounded problem: with a bound lifted, the margin problem's optimal face
+  // reaches out along the free scale of P or W_i, and a start taken from it leads the next solve
+  // further out (measured: the pendulum with --bound-w none ended at a point whose rounding bound,
+  // 6.8e-4 against a margin of 1.2e-6, kept the design from verifying; from the default start,
+  // 1.3e-9).
+  const bool warm = search.warm_weight < 1.0 && settings.bound_p && settings.bound_w;
+  Formulation base;                            // the first such probe's formulation
   // A probe only has to classify α and give a slope: its solve may stop once its gap is a tenth
   // of the margin the linear models of the ends predict there (at most 1e-3 relative, at least
   // the solver's own tolerance).
@@ -148,8 +186,24 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
         q.elapsed_s = elapsed();
         solver.progress(q);
       };
+    // Every probe after the first starts from the point of the converged probe nearest in α
+    // (warm_start).
+    if (warm && !points.empty()) {
+      const auto near = std::min_element(points.begin(), points.end(), [&](const auto& a, const auto& b) {
+        return std::abs(a.first - alpha) < std::abs(b.first - alpha);
+      });
+      s.x0 = warm_start(base, near->second, alpha, search.warm_weight, fs);
+    }
     DesignRun run = solve_design(model, fs, backend, s);
-    AlphaProbe p = classify(run, alpha, eps);
+    const Formulation& rf = run.formulation;
+    // Only the points of solves that converged: a stalled or unbounded run's x may have run off
+    // along a direction the bounds do not close (lifted bounds: P and W_i scale freely).
+    if (run.result.status == SolveStatus::Optimal && rf.t_var >= 0 && run.result.x.size() == rf.problem.num_vars() &&
+        run.result.x.allFinite()) {
+      if (points.empty()) base = rf;  // the same blocks at every α but its α term (warm_start)
+      points.emplace_back(alpha, run.result.x);
+    }
+    AlphaProbe p = classify(run, alpha, eps, static_cast<bool>(search.confirm_refutation));
     if (p.feasible) p.achieved = achieved_alpha(run, alpha, eps);
     if (p.refuted && search.confirm_refutation && !search.confirm_refutation(run, alpha)) {
       p.refuted = false;  // not shown feasible either: an upper end for the steps, not a certificate
@@ -163,6 +217,17 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     if (p.unconfirmed && s.tolerance > 100.0 * solver.tolerance && elapsed() < solver.time_limit_s &&
         static_cast<int>(out.probes.size()) < search.max_solves) {
       probe(alpha, solver.tolerance);
+      return;
+    }
+    // A margin t* > ε that the probe's gap does not resolve (its tolerance came from the ends'
+    // linear models, which overestimate v just above the kink at α*): solved again, once, at a
+    // tenth of the margin it measured. Without it the probe would only be "not shown feasible",
+    // and the bracket would close from above by probes doubling away from it.
+    if (std::isnan(tolerance) && !p.feasible && !p.refuted && !p.unconfirmed && std::isfinite(p.value) &&
+        p.value > eps && s.tolerance > solver.tolerance && elapsed() < solver.time_limit_s &&
+        static_cast<int>(out.probes.size()) < search.max_solves) {
+      probe(alpha, std::clamp(0.1 * (p.value - eps) / std::max(1.0, p.value), solver.tolerance,
+                              std::max(solver.tolerance, 0.1 * s.tolerance)));
       return;
     }
     if (p.feasible && alpha > lo) {
