@@ -151,6 +151,7 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
   double top = kInf;  // the smallest α not shown feasible (refuted or neither): the search stays below
   // Value v and slope v' at α_lo and at top (NaN where the solve gave none).
   double v_lo = std::nan(""), s_lo = std::nan(""), v_top = std::nan(""), s_top = std::nan("");
+  double v_lo_prev = std::nan("");  // v at the feasible end before the current one
   double a_lo = std::nan("");  // the α the design at α_lo achieves (achieved_alpha; NaN: none)
   double root = std::nan("");  // the latest Newton prediction of α* from the feasible side
   double creep = 0.0;          // the step above α_lo once that prediction is used up
@@ -232,6 +233,7 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     }
     if (p.feasible && alpha > lo) {
       lo = alpha;
+      v_lo_prev = v_lo;
       v_lo = p.value;
       s_lo = p.slope;
       a_lo = p.achieved;
@@ -293,7 +295,12 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     if (base > lo && (!std::isfinite(next) || next < base)) next = base;
     // Two probes that have not halved the bracket (far from the root the two one-sided steps
     // can both make little progress): bisection.
-    const bool slow = top < kInf && widths.size() >= 3 && (top - lo) > 0.5 * widths[widths.size() - 3];
+    // Not while the Newton steps from the feasible side converge: a step that cut |v| at the
+    // feasible end tenfold is in Newton's quadratic range, and its next root is taken (measured:
+    // twist nominal, v_lo −97.7 → −1.40, where the bisection this rule took instead was refuted
+    // and cost a probe).
+    const bool converging = next == root && std::isfinite(v_lo_prev) && std::abs(v_lo) <= 0.1 * std::abs(v_lo_prev);
+    const bool slow = !converging && top < kInf && widths.size() >= 3 && (top - lo) > 0.5 * widths[widths.size() - 3];
     // Bisection on a log scale while the bracket spans more than a factor 4 (α_max = 1e3 is
     // decades above typical rates: halving from it took ten probes to reach α* ≈ 2), linear after.
     if (!std::isfinite(next) || slow || !inside(next)) {
