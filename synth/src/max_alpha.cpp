@@ -164,15 +164,18 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
   // 1.3e-9).
   const bool warm = search.warm_weight < 1.0 && settings.bound_p && settings.bound_w;
   Formulation base;                            // the first such probe's formulation
-  // A probe only has to classify α and give a slope: its solve may stop once its gap is a tenth
-  // of the margin the linear models of the ends predict there (at most 1e-3 relative, at least
-  // the solver's own tolerance).
+  // A probe only has to classify α and give a slope: its solve may stop once its gap is half
+  // the margin the linear models of the ends predict there (at most 1e-3 relative, at least the
+  // solver's own tolerance). A half, not a tenth: with warm starts the probes stop close to
+  // their tolerance, and a tenth cost 5 % more iterations over the example and hard models
+  // (encoder nominal 205 against 135) for the same verdicts; a probe whose margin the gap then
+  // does not resolve is solved again (below).
   auto tolerance_at = [&](double alpha) {
     double v = kInf;
     if (std::isfinite(v_lo) && std::isfinite(s_lo)) v = std::min(v, std::abs(v_lo + s_lo * (alpha - lo)));
     if (std::isfinite(v_top) && std::isfinite(s_top)) v = std::min(v, std::abs(v_top + s_top * (alpha - top)));
     if (!std::isfinite(v)) return std::max(solver.tolerance, 1e-3);
-    return std::clamp(0.1 * v / std::max(1.0, v), solver.tolerance, std::max(solver.tolerance, 1e-3));
+    return std::clamp(0.5 * v / std::max(1.0, v), solver.tolerance, std::max(solver.tolerance, 1e-3));
   };
   // tolerance: NaN, the probe's own (tolerance_at); else this one.
   std::function<void(double, double)> probe = [&](double alpha, double tolerance) {
@@ -223,11 +226,14 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     // A margin t* > ε that the probe's gap does not resolve (its tolerance came from the ends'
     // linear models, which overestimate v just above the kink at α*): solved again, once, at a
     // tenth of the margin it measured. Without it the probe would only be "not shown feasible",
-    // and the bracket would close from above by probes doubling away from it.
+    // and the bracket would close from above by probes doubling away from it. Without a rigorous
+    // check the claim is judged on the gap bound, which the stopping rule lets reach
+    // residual_slack times the tolerance (classify): the tolerance is that much smaller then.
     if (std::isnan(tolerance) && !p.feasible && !p.refuted && !p.unconfirmed && std::isfinite(p.value) &&
         p.value > eps && s.tolerance > solver.tolerance && elapsed() < solver.time_limit_s &&
         static_cast<int>(out.probes.size()) < search.max_solves) {
-      probe(alpha, std::clamp(0.1 * (p.value - eps) / std::max(1.0, p.value), solver.tolerance,
+      const double slack = search.confirm_refutation ? 1.0 : std::max(1.0, solver.barrier.residual_slack);
+      probe(alpha, std::clamp(0.1 * (p.value - eps) / std::max(1.0, p.value) / slack, solver.tolerance,
                               std::max(solver.tolerance, 0.1 * s.tolerance)));
       return;
     }
