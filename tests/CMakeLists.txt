@@ -26,7 +26,9 @@ foreach(area model synth verify pipeline codegen)
     target_compile_definitions(test_${area} PRIVATE TSOBS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     target_compile_options(test_${area} PRIVATE ${_tsobs_test_opt})
     set_target_properties(test_${area} PROPERTIES TSOBS_TEST_HARNESS ON)
-    catch_discover_tests(test_${area} PROPERTIES ENVIRONMENT "TSOBS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+    # --warn NoTests: a ctest filter that matches no test case fails instead of passing empty
+    # (tests/cli/test_discovery.sh).
+    catch_discover_tests(test_${area} EXTRA_ARGS --warn NoTests PROPERTIES ENVIRONMENT "TSOBS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   endif()
 endforeach()
 # synth tests may use verify to check their results independently, and run the reference

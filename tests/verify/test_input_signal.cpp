@@ -220,7 +220,7 @@ TEST_CASE("simulate: a held CSV input is exact per interval (x' = -x + u)", "[un
   CHECK(r.u[13](0) == -2.0);
 }
 
-TEST_CASE("simulate: noise of 0 is the noiseless run bit for bit; seeded noise is reproducible", "[unit][simulate][noise]") {
+TEST_CASE("simulate: noise of 0 is the noiseless run bit for bit, and seeded noise is reproducible", "[unit][simulate][noise]") {
   const TSModel m = linear_model(kA, kB, kC);
   const GainsFile g = nominal_gains(m, {kG}, Mat::Identity(2, 2), 0.0);
   for (const double T : {0.0, 0.01}) {
