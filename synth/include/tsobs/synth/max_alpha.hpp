@@ -27,8 +27,8 @@ struct AlphaSearchSettings {
   double rel_tol = 1e-6;
   /// At most this many solves (each one margin problem).
   int max_solves = 40;
-  /// Warm start: every probe after the first starts from the point x of the probe nearest in α,
-  /// blended with the default start as (1 − w)·x + w·x_default (w = warm_weight; the margin t
+  /// Warm start: every probe after the first starts from the point x of the converged probe
+  /// nearest in α, blended with the default start as (1 − w)·x + w·x_default (w = warm_weight; the margin t
   /// raised to be strictly feasible at the new α). The blend keeps the start away from the
   /// bound blocks that x nearly touches; 1: every probe from the default start. Only with both
   /// bounds (bound_p and bound_w) set: without one, every probe starts from the default start.
