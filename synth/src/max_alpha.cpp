@@ -224,17 +224,22 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
       return;
     }
     // A margin t* > ε that the probe's gap does not resolve (its tolerance came from the ends'
-    // linear models, which overestimate v just above the kink at α*): solved again, once, at a
-    // tenth of the margin it measured. Without it the probe would only be "not shown feasible",
-    // and the bracket would close from above by probes doubling away from it. Without a rigorous
-    // check the claim is judged on the gap bound, which the stopping rule lets reach
-    // residual_slack times the tolerance (classify): the tolerance is that much smaller then.
+    // linear models, which overestimate v just above the kink at α*): solved again, once.
+    // Without it the probe would only be "not shown feasible", and the bracket would close from
+    // above by probes doubling away from it. Without a rigorous check the claim is judged on the
+    // gap bound, which the stopping rule lets reach residual_slack times the tolerance
+    // (classify): the re-solve's tolerance is a tenth of the measured margin over that.
     if (std::isnan(tolerance) && !p.feasible && !p.refuted && !p.unconfirmed && std::isfinite(p.value) &&
         p.value > eps && s.tolerance > solver.tolerance && elapsed() < solver.time_limit_s &&
         static_cast<int>(out.probes.size()) < search.max_solves) {
-      const double slack = search.confirm_refutation ? 1.0 : std::max(1.0, solver.barrier.residual_slack);
-      probe(alpha, std::clamp(0.1 * (p.value - eps) / std::max(1.0, p.value) / slack, solver.tolerance,
-                              std::max(solver.tolerance, 0.1 * s.tolerance)));
+      // With a rigorous check to follow, at the solver's own tolerance: the check needs a dual
+      // point that accurate anyway (measured: a re-solve at a tenth of the margin was then
+      // unconfirmed and solved a third time on encoder nominal).
+      const double slack = std::max(1.0, solver.barrier.residual_slack);
+      probe(alpha, search.confirm_refutation
+                       ? solver.tolerance
+                       : std::clamp(0.1 * (p.value - eps) / std::max(1.0, p.value) / slack, solver.tolerance,
+                                    std::max(solver.tolerance, 0.1 * s.tolerance)));
       return;
     }
     if (p.feasible && alpha > lo) {
@@ -287,6 +292,12 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     const bool lo_predicts = std::isfinite(v_lo) && std::isfinite(s_lo);
     if (std::isfinite(root) && inside(root)) {
       next = root;
+      // A root within the closing width above α_lo: the probe goes halfway between it and
+      // α_lo + width, above the root by up to half a width, where v is clearly above ε (the kink
+      // there makes v shallow but not flat), so that its refutation closes the bracket. At the
+      // root itself v ≈ ε/2, in the band (0, ε] where a probe is neither feasible nor refutable
+      // (measured: encoder nominal, one such probe and two more above it).
+      if (root < lo + width && inside(0.5 * (root + lo + width))) next = 0.5 * (root + lo + width);
     } else if (std::isfinite(root) && root <= lo && lo_predicts) {
       next = lo + creep;
       creep *= 2.0;
