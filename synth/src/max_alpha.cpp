@@ -162,7 +162,8 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
   // further out (measured: the pendulum with --bound-w none ended at a point whose rounding bound,
   // 6.8e-4 against a margin of 1.2e-6, kept the design from verifying; from the default start,
   // 1.3e-9).
-  const bool warm = search.warm_weight < 1.0 && settings.bound_p && settings.bound_w;
+  const bool bounded = settings.bound_p && settings.bound_w;
+  const bool warm = search.warm_weight < 1.0 && bounded;
   Formulation base;                            // the first such probe's formulation
   // A probe only has to classify α and give a slope: its solve may stop once its gap is half
   // the margin the linear models of the ends predict there (at most 1e-3 relative, at least the
@@ -232,14 +233,15 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     if (std::isnan(tolerance) && !p.feasible && !p.refuted && !p.unconfirmed && std::isfinite(p.value) &&
         p.value > eps && s.tolerance > solver.tolerance && elapsed() < solver.time_limit_s &&
         static_cast<int>(out.probes.size()) < search.max_solves) {
-      // With a rigorous check to follow, at the solver's own tolerance: the check needs a dual
-      // point that accurate anyway (measured: a re-solve at a tenth of the margin was then
-      // unconfirmed and solved a third time on encoder nominal).
-      const double slack = std::max(1.0, solver.barrier.residual_slack);
-      probe(alpha, search.confirm_refutation
-                       ? solver.tolerance
-                       : std::clamp(0.1 * (p.value - eps) / std::max(1.0, p.value) / slack, solver.tolerance,
-                                    std::max(solver.tolerance, 0.1 * s.tolerance)));
+      // With a rigorous check to follow, on a bounded problem, at the solver's own tolerance: the
+      // check needs a dual point that accurate anyway (measured: a re-solve at a tenth of the
+      // margin was then unconfirmed and solved a third time on encoder nominal). With a bound
+      // lifted, a solve that tight can run off along the free scale ("unbounded": no value, no
+      // slope; measured on a C = 0 model, 9 → 14 probes), so there a tenth of the margin.
+      const double slack = search.confirm_refutation ? 1.0 : std::max(1.0, solver.barrier.residual_slack);
+      const double tenth = std::clamp(0.1 * (p.value - eps) / std::max(1.0, p.value) / slack, solver.tolerance,
+                                      std::max(solver.tolerance, 0.1 * s.tolerance));
+      probe(alpha, search.confirm_refutation && bounded ? solver.tolerance : tenth);
       return;
     }
     if (p.feasible && alpha > lo) {
