@@ -18,6 +18,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+/// The coefficient c with which α enters block k as c·α·P in its (1,1) corner: 2 on a rule block,
+/// 2T on a discrete observer's block, 0 on a bound block (α is not in it).
+double alpha_coefficient(const Formulation& f, int k) {
+  auto has = [k](const std::vector<int>& v) { return std::find(v.begin(), v.end(), k) != v.end(); };
+  if (has(f.bound_blocks)) return 0.0;
+  return has(f.discrete_blocks) ? 2.0 * f.sample_time : 2.0;
+}
+
 /// v'(α) = 2 Σ_i tr(Z11_i P) over the rule blocks (the dual point normalised by t's coefficient,
 /// Σ_i tr Z_i = 1), and 2T tr(Z11 P) over the discrete observer's blocks, where α enters as
 /// 2αT·P; NaN without a dual point.
@@ -26,11 +34,8 @@ double slope_of(const DesignRun& run) {
   const std::vector<Mat>& dual = run.result.dual;
   if (dual.size() != f.problem.blocks.size() || !run.has_design) return std::nan("");
   double s = 0.0;
-  for (int k = 0; k < static_cast<int>(dual.size()); ++k) {
-    if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) != f.bound_blocks.end()) continue;
-    const bool discrete = std::find(f.discrete_blocks.begin(), f.discrete_blocks.end(), k) != f.discrete_blocks.end();
-    s += (discrete ? 2.0 * f.sample_time : 2.0) * (dual[k].topLeftCorner(f.n, f.n).cwiseProduct(run.design.P)).sum();
-  }
+  for (int k = 0; k < static_cast<int>(dual.size()); ++k)
+    s += alpha_coefficient(f, k) * (dual[k].topLeftCorner(f.n, f.n).cwiseProduct(run.design.P)).sum();
   return s;
 }
 
@@ -53,9 +58,8 @@ double achieved_alpha(const DesignRun& run, double alpha, double epsilon) {
   const Mat L = lp.matrixL();
   double delta = kInf;
   for (int k = 0; k < static_cast<int>(f.problem.blocks.size()); ++k) {
-    if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) != f.bound_blocks.end()) continue;
-    const bool discrete = std::find(f.discrete_blocks.begin(), f.discrete_blocks.end(), k) != f.discrete_blocks.end();
-    const double c = discrete ? 2.0 * f.sample_time : 2.0;
+    const double c = alpha_coefficient(f, k);
+    if (c == 0.0) continue;  // a bound block
     const Mat M = f.problem.blocks[k].evaluate(x);
     if (M.rows() < f.n) return nan;
     const Mat S = -M - epsilon * Mat::Identity(M.rows(), M.cols());
@@ -70,21 +74,20 @@ double achieved_alpha(const DesignRun& run, double alpha, double epsilon) {
 }
 
 /// A start for the margin solve at α from an earlier probe's point x (solved at α0 =
-/// f.alpha_fixed): its P and W_i blended with the default start, (1 − w)·x + w·x_default (both
-/// strictly inside the bound blocks, so the blend is), and the margin t set to the worst rule
-/// block at α plus one, as default_start does. α enters those blocks as c·α·P in the (1,1)
-/// corner (c = 2, or 2T for the discrete observer's), so a block at α is its value at α0 plus
-/// c(α − α0)·diag(P, 0): no formulation is built for it.
-Vec warm_start(const Formulation& f, const Vec& x, double alpha, double weight, const DesignSettings& settings) {
-  Vec w = (1.0 - weight) * x + weight * default_start(f, settings);
+/// f.alpha_fixed): its P and W_i blended with the default start x_default, (1 − w)·x +
+/// w·x_default (both strictly inside the bound blocks, so the blend is), and the margin t set to
+/// the worst rule block at α plus one, as default_start does. A block at α is its value at α0
+/// plus c(α − α0)·diag(P, 0) (alpha_coefficient): no formulation is built for it.
+Vec warm_start(const Formulation& f, const Vec& x, const Vec& x_default, double alpha, double weight) {
+  Vec w = (1.0 - weight) * x + weight * x_default;
   w(f.t_var) = 0.0;
   const Mat P = f.P_value(w);
   double worst = -kInf;
   for (int k = 0; k < static_cast<int>(f.problem.blocks.size()); ++k) {
-    if (std::find(f.bound_blocks.begin(), f.bound_blocks.end(), k) != f.bound_blocks.end()) continue;
-    const bool discrete = std::find(f.discrete_blocks.begin(), f.discrete_blocks.end(), k) != f.discrete_blocks.end();
+    const double c = alpha_coefficient(f, k);
+    if (c == 0.0) continue;  // a bound block
     Mat M = f.problem.blocks[k].evaluate(w);
-    M.topLeftCorner(f.n, f.n) += (discrete ? 2.0 * f.sample_time : 2.0) * (alpha - f.alpha_fixed) * P;
+    M.topLeftCorner(f.n, f.n) += c * (alpha - f.alpha_fixed) * P;
     worst = std::max(worst, Eigen::SelfAdjointEigenSolver<Mat>(M, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff());
   }
   w(f.t_var) = worst + 1.0;
@@ -165,6 +168,7 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
   const bool bounded = settings.bound_p && settings.bound_w;
   const bool warm = search.warm_weight < 1.0 && bounded;
   Formulation base;                            // the first such probe's formulation
+  Vec base_start;                              // and its default start
   // A probe only has to classify α and give a slope: its solve may stop once its gap is half
   // the margin the linear models of the ends predict there (at most 1e-3 relative, at least the
   // solver's own tolerance). A half, not a tenth: with warm starts the probes stop close to
@@ -197,7 +201,7 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
       const auto near = std::min_element(points.begin(), points.end(), [&](const auto& a, const auto& b) {
         return std::abs(a.first - alpha) < std::abs(b.first - alpha);
       });
-      s.x0 = warm_start(base, near->second, alpha, search.warm_weight, fs);
+      s.x0 = warm_start(base, near->second, base_start, alpha, search.warm_weight);
     }
     DesignRun run = solve_design(model, fs, backend, s);
     const Formulation& rf = run.formulation;
@@ -205,7 +209,10 @@ AlphaSearch search_max_alpha(const TSModel& model, const DesignSettings& setting
     // along a direction the bounds do not close (lifted bounds: P and W_i scale freely).
     if (run.result.status == SolveStatus::Optimal && rf.t_var >= 0 && run.result.x.size() == rf.problem.num_vars() &&
         run.result.x.allFinite()) {
-      if (points.empty()) base = rf;  // the same blocks at every α but its α term (warm_start)
+      if (points.empty()) {  // the same blocks at every α but its α term (warm_start)
+        base = rf;
+        base_start = default_start(base, fs);  // its P and W_i part is the same at every α
+      }
       points.emplace_back(alpha, run.result.x);
     }
     AlphaProbe p = classify(run, alpha, eps, static_cast<bool>(search.confirm_refutation));
